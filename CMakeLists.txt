@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.20)
+project(pneuma VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(BUILD_SHARED_LIBS "Build shared libraries" ON)
+option(PNEUMA_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(PNEUMA_SANITIZE "Build with ASan+UBSan" OFF)
+option(PNEUMA_TSAN "Build with ThreadSanitizer" OFF)
+option(PNEUMA_FUZZ "Build libFuzzer targets (clang only)" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(PneumaDeps)
+include(GNUInstallDirs)
+# Installed libraries find each other (and the CLI finds them) without LD_LIBRARY_PATH.
+set(CMAKE_INSTALL_RPATH "$ORIGIN;$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+# Warnings apply to our targets only (the helper below), never to dependencies.
+function(pneuma_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+endfunction()
+
+if(PNEUMA_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(PNEUMA_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
+add_subdirectory(models)
+add_subdirectory(problems)
+add_subdirectory(solvers)
+add_subdirectory(hardware)
+add_subdirectory(runners)
+
+if(PNEUMA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install + exported package (find_package(pneuma)) ----
+include(CMakePackageConfigHelpers)
+install(EXPORT pneumaTargets NAMESPACE pneuma:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pneuma)
+configure_package_config_file(cmake/pneumaConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pneumaConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pneuma)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pneumaConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pneumaConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/pneumaConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pneuma)

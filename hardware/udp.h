@@ -1,0 +1,70 @@
+#pragma once
+// A small POSIX UDP socket for the protocol loop: bind once (throws on the
+// cold path), then send and receive into caller buffers with status codes,
+// never exceptions and never allocation per datagram.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "hardware/peer_address.h"
+
+namespace pneuma {
+
+/// Parses "udp://HOST:PORT". HOST is a dotted IPv4 address, "localhost", or
+/// empty for 127.0.0.1; PORT is 0..65535 (0: an ephemeral port at bind).
+/// Throws std::invalid_argument naming the problem.
+PeerAddress ParseUdpUrl(std::string_view url);
+
+/// "udp://A.B.C.D:PORT", the inverse of ParseUdpUrl (for logs and CLIs).
+std::string FormatUdpUrl(PeerAddress address);
+
+enum class UdpStatus : std::uint8_t {
+  kOk,
+  kTimeout,     ///< RecvFrom: nothing arrived in time
+  kWouldBlock,  ///< SendTo: the socket buffer is full; the datagram was not sent
+  kTruncated,   ///< RecvFrom: the datagram was larger than the buffer and is discarded
+  kError,       ///< see error (errno)
+};
+const char* UdpStatusName(UdpStatus status);
+
+struct UdpRecvResult {
+  UdpStatus status = UdpStatus::kError;
+  std::size_t size = 0;  ///< bytes received (kOk)
+  PeerAddress from{};    ///< source (kOk, kTruncated)
+  int error = 0;         ///< errno (kError)
+};
+
+/// A bound, non-blocking IPv4 UDP socket. Move-only; closes on destruction.
+class UdpSocket {
+ public:
+  /// Binds to address (port 0: ephemeral). Throws std::runtime_error with
+  /// the address and the system error.
+  explicit UdpSocket(PeerAddress address);
+  /// Binds to ParseUdpUrl(url).
+  explicit UdpSocket(std::string_view url);
+  ~UdpSocket();
+  UdpSocket(UdpSocket&& other) noexcept;
+  UdpSocket& operator=(UdpSocket&& other) noexcept;
+  UdpSocket(const UdpSocket&) = delete;
+  UdpSocket& operator=(const UdpSocket&) = delete;
+
+  /// The bound address, with the actual port when bound to port 0.
+  PeerAddress local_address() const { return local_; }
+  std::uint16_t local_port() const { return local_.port; }
+  int fd() const { return fd_; }  ///< for callers multiplexing several sockets
+
+  /// Sends one datagram; never blocks.
+  UdpStatus SendTo(const std::uint8_t* data, std::size_t size, PeerAddress to, int* error = nullptr);
+
+  /// Receives one datagram into buffer, waiting at most timeout_us [us]
+  /// (0: poll once and return; negative: wait indefinitely). Signals do not
+  /// cut the wait short.
+  UdpRecvResult RecvFrom(std::uint8_t* buffer, std::size_t capacity, std::int64_t timeout_us);
+
+ private:
+  int fd_ = -1;
+  PeerAddress local_{};
+};
+
+}  // namespace pneuma

@@ -1,0 +1,37 @@
+#include "models/chamber.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "fmt/format.h"
+
+namespace pneuma {
+
+std::string ValveParams::Explain() const {
+  auto pos = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!pos(a_max)) return fmt::format("valve.a_max must be > 0 m^2 (got {})", a_max);
+  if (!pos(a_leak)) return fmt::format("valve.a_leak must be > 0 m^2 (got {})", a_leak);
+  if (!pos(b)) return fmt::format("valve.b must be > 0 (got {})", b);
+  if (!pos(k)) return fmt::format("valve.k must be > 0 1/V (got {})", k);
+  if (!std::isfinite(u0)) return fmt::format("valve.u0 must be finite (got {})", u0);
+  return {};
+}
+
+std::string ThinPlateParams::Explain() const {
+  if (auto why = gas.Explain(); !why.empty()) return why;
+  if (auto why = valve.Explain(); !why.empty()) return why;
+  if (!(std::isfinite(a_seal) && a_seal >= 0)) return fmt::format("a_seal must be >= 0 m^2 (got {})", a_seal);
+  // The band must sit inside the subsonic branch: the same bound FlowConstants::FromGas enforces.
+  const double k = gas.kappa, y_choke = 1.0 - 1.0 / std::pow((k + 1.0) / 2.0, k / (k - 1.0));
+  if (!(std::isfinite(delta) && delta > 0 && delta < y_choke))
+    return fmt::format("delta must be in (0, {:.4f}) (got {})", y_choke, delta);
+  return {};
+}
+
+ThinPlateChamber::ThinPlateChamber(const ThinPlateParams& params) : params_(params) {
+  if (auto why = params.Explain(); !why.empty()) throw std::invalid_argument(why);
+  flow_ = FlowConstants::FromGas(params.gas, params.delta);
+  gain_ = params.gas.kappa * params.gas.SpecificGasConstant() * params.gas.T;
+}
+
+}  // namespace pneuma

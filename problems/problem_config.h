@@ -1,0 +1,91 @@
+#pragma once
+// Plain data that fully describes a problem (spec problems.md section 5): the
+// YAML file maps onto it key by key, the shipped problems are instances of it,
+// and BuildProblem() turns it into a solvable Problem.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "models/chamber.h"
+#include "models/joint.h"
+#include "models/parametric.h"
+#include "problems/chamber_dynamics.h"
+#include "problems/tracking_cost.h"
+
+namespace pneuma {
+
+enum class ModelKind { kParametric, kThinPlate, kJoint };
+enum class ReferenceKind { kSine, kSteps, kRandom, kLevels, kJump };
+
+/// reference: {...}. Pressures in kPa, angles (joint) in rad.
+struct ReferenceConfig {
+  ReferenceKind kind = ReferenceKind::kSine;
+  double offset = 350;      ///< sine/jump: offset_kPa (joint: offset_rad)
+  double amplitude = 150;   ///< sine/jump: amplitude_kPa (joint: amplitude_rad)
+  double freq_hz = 2.0;     ///< sine/jump
+  double phase_rad = 0.0;   ///< sine
+  double low = 150;         ///< steps/random/jump: low_kPa
+  double high = 550;        ///< steps/random/jump: high_kPa
+  double hold_s = 0.25;     ///< steps/random
+  double cutoff_hz = 3.0;   ///< random
+  double mean_interval_s = 1.0;  ///< jump
+  uint64_t seed = 1;        ///< steps/random/jump
+  std::vector<double> times_s;   ///< levels
+  std::vector<double> levels;    ///< levels (levels_kPa)
+};
+
+/// Chamber volume schedule: a fixed volume, or the moving muscle of `muscle-moving`.
+struct VolumeConfig {
+  double volume_cm3 = 5.0;        ///< fixed volume (model.volume_cm3)
+  bool moving = false;            ///< model.motion present
+  double base_cm3 = 3.0;          ///< v = base + area * l
+  double area_m2 = 6.8e-5;
+  double l_mid_mm = 18.75;
+  double l_amp_mm = 15.0;
+  double freq_hz = 0.5;
+};
+
+struct ConstraintConfig {
+  bool has_p_max = false;
+  double p_max_kPa = 0;           ///< constraints.p_max_kPa: pressure ceiling
+  bool has_du_max = false;
+  double du_max = 0;              ///< constraints.du_max: |u_k - w_k| <= du_max [V]
+};
+
+/// hand-40 style problems: n_act independent actuators with their own references.
+struct HandConfig {
+  int n_act = 40;
+  uint64_t seed = 40;
+};
+
+struct ProblemConfig {
+  std::string name;                 ///< the shipped problem this derives from (or the file's stem)
+  std::string description;
+  ModelKind model = ModelKind::kParametric;
+  ParametricParams parametric;
+  ThinPlateParams thinplate;
+  JointParams joint;
+  IntegratorSettings integrator;    ///< thin-plate only
+  int joint_substeps = 4;
+  VolumeConfig volume;
+  double pc_kPa = 620.0;
+  double pr_kPa = 101.325;
+  int N = 100;
+  double dt = 0.005;
+  double t0 = 0.0;
+  double x0_p_kPa = 101.325;        ///< chambers; joint: both pressures
+  double x0_w = 0.0;
+  double x0_th = 0.0;               ///< joint
+  double x0_th_dot = 0.0;           ///< joint
+  ReferenceConfig reference;
+  TrackingWeights cost;
+  double u_min = -2.0, u_max = 2.0;
+  ConstraintConfig constraints;
+  bool hand = false;                ///< true: n_act parametric blocks (hand-40)
+  HandConfig hand_config;
+
+  /// Empty when every value is in range, else "key: expected ..., got ...".
+  std::string Explain() const;
+};
+
+}  // namespace pneuma

@@ -1,0 +1,72 @@
+"""index.html: one self-contained page (inline CSS, no JS, no external resources)."""
+from html import escape
+
+from .markdown import inputs_lines, winners_rows
+from .table import HEADERS
+from .values import fmt_num
+
+CSS = """
+body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1200px;
+       padding: 0 1em; color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; border-bottom: 2px solid #444; padding-bottom: .2em; }
+h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #bbb; }
+table { border-collapse: collapse; margin: .8em 0; font-size: .9em; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: left; vertical-align: top; }
+th { background: #f0f0f0; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+tr.winner td { background: #e8f5e9; font-weight: 600; }
+tr.failed td { color: #a33; }
+ul.meta { color: #555; font-size: .9em; }
+p.warn, li.warn { color: #a33; }
+figure { margin: 1.2em 0; }
+figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: .85em; color: #555; }
+"""
+
+NUMERIC = {"J", "gap to best J (%)", "iterations", "ms / iteration", "total ms (median)", "total ms (min)", "repeats"}
+FAILED = {"error", "diverged", "infeasible"}
+
+
+def _table(headers, rows, row_classes=None):
+    out = ["<table>", "<tr>" + "".join(f"<th>{escape(h)}</th>" for h in headers) + "</tr>"]
+    for i, cells in enumerate(rows):
+        cls = (row_classes or [""] * len(rows))[i]
+        tds = "".join(f'<td class="num">{escape(str(c))}</td>' if h in NUMERIC else f"<td>{escape(str(c))}</td>"
+                      for h, c in zip(headers, cells))
+        out.append(f'<tr class="{cls}">{tds}</tr>' if cls else f"<tr>{tds}</tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def _figure(fig):
+    return (f'<figure><img src="{escape(fig.name)}" alt="{escape(fig.caption)}">'
+            f"<figcaption>{escape(fig.caption)}</figcaption></figure>")
+
+
+def render(rep):
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           "<title>Pneuma solver comparison</title>", f"<style>{CSS}</style>", "</head>", "<body>",
+           "<h1>Pneuma solver comparison</h1>", '<ul class="meta">']
+    out += [f"<li>{escape(line)}</li>" for line in inputs_lines(rep)]
+    out += [f'<li class="warn">warning: {escape(w)}</li>' for w in rep.loaded.warnings]
+    out.append("</ul>")
+    rule, source, rows = winners_rows(rep)
+    out += ["<h2>Winners</h2>", f"<p>Rule: <b>{escape(rule)}</b> ({escape(source)}).</p>",
+            _table(["problem", "winner", "J", "total ms (median)"], rows)]
+    if rep.summaries:
+        out.append("<p>Problems: " + ", ".join(
+            f'<a href="#p-{escape(ps.problem)}">{escape(ps.problem)}</a>' for ps in rep.summaries) + "</p>")
+    for ps in rep.summaries:
+        out += [f'<h2 id="p-{escape(ps.problem)}">Problem {escape(ps.problem)}</h2>',
+                f"<p>Best converged J: {escape(fmt_num(ps.best_cost))}; gap = (J &minus; J_best) / |J_best| &middot; "
+                "100. Times: median (and min) over repeats.</p>"]
+        classes = ["winner" if r.is_winner else ("failed" if r.status in FAILED else "") for r in ps.rows]
+        out.append(_table(HEADERS, [r.cells() for r in ps.rows], classes))
+        out += [_figure(f) for f in rep.problem_figures.get(ps.problem, [])]
+    if rep.sweep_figures:
+        out.append("<h2>Sweeps</h2>")
+        out += [_figure(f) for f in rep.sweep_figures]
+    if rep.skipped:
+        out += ["<h2>Figures not drawn</h2>", "<ul>"] + [f"<li>{escape(s)}</li>" for s in rep.skipped] + ["</ul>"]
+    out += ["</body>", "</html>"]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,57 @@
+"""report.md: the same content as index.html, in Markdown."""
+from .table import HEADERS, RULE_NAME, RULE_TEXT
+from .values import fmt_ms, fmt_num
+
+
+def _row(cells):
+    return "| " + " | ".join(str(c).replace("|", "\\|").replace("\n", " ") for c in cells) + " |"
+
+
+def winners_rows(rep):
+    """[(problem, winner, J, total ms)] and the rule text, from winner.json or recomputed."""
+    if rep.winner_file:
+        return rep.winner_file.rule, f"from {rep.winner_file.path}", [
+            (p, w, "", "") for p, w in rep.winner_file.winners]
+    rows = []
+    for ps in rep.summaries:
+        if ps.winner:
+            rows.append((ps.problem, ps.winner.label, fmt_num(ps.winner.cost), fmt_ms(ps.winner.total_ms_median)))
+        else:
+            rows.append((ps.problem, "none (no converged solve)", "\u2014", "\u2014"))
+    return f"{RULE_NAME}: {RULE_TEXT}", "recomputed from the result lines", rows
+
+
+def inputs_lines(rep):
+    ld = rep.loaded
+    out = [f"inputs: {', '.join(ld.files)}",
+           f"result lines read: {len(ld.records)} ({rep.n_sweep_lines} sweep lines); "
+           f"skipped unparsable: {ld.n_skipped}; duplicates dropped (same key): {ld.n_duplicates}"]
+    out += [f"{k}: {v}" for k, v in rep.study]
+    return out
+
+
+def render(rep):
+    out = ["# Pneuma solver comparison", ""]
+    out += [f"- {line}" for line in inputs_lines(rep)]
+    for w in rep.loaded.warnings:
+        out.append(f"- warning: {w}")
+    out += ["", "## Winners", ""]
+    rule, source, rows = winners_rows(rep)
+    out += [f"Rule: {rule} ({source}).", ""]
+    out += [_row(["problem", "winner", "J", "total ms (median)"]), _row(["---"] * 4)]
+    out += [_row(r) for r in rows]
+    for ps in rep.summaries:
+        out += ["", f"## Problem {ps.problem}", "",
+                f"Best converged J: {fmt_num(ps.best_cost)}; gap = (J \u2212 J_best) / |J_best| \u00b7 100.", ""]
+        out += [_row(HEADERS), _row(["---"] * len(HEADERS))]
+        out += [_row(r.cells()) for r in ps.rows]
+        for fig in rep.problem_figures.get(ps.problem, []):
+            out += ["", f"![{fig.caption}]({fig.name})"]
+    if rep.sweep_figures:
+        out += ["", "## Sweeps", ""]
+        for fig in rep.sweep_figures:
+            out += [f"![{fig.caption}]({fig.name})", ""]
+    if rep.skipped:
+        out += ["", "## Figures not drawn", ""]
+        out += [f"- {s}" for s in rep.skipped]
+    return "\n".join(out).rstrip() + "\n"

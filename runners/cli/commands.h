@@ -1,0 +1,14 @@
+#pragma once
+// Each subcommand registers itself on the app; main() only dispatches.
+#include <CLI/CLI.hpp>
+
+namespace pneuma::cli {
+
+void AddProblemsCommand(CLI::App& app);
+void AddSolversCommand(CLI::App& app);
+void AddSolveCommand(CLI::App& app);
+void AddCompareCommand(CLI::App& app);
+void AddMergeCommand(CLI::App& app);
+void AddReportCommand(CLI::App& app);
+
+}  // namespace pneuma::cli

@@ -1,0 +1,108 @@
+// `pneuma compare [STUDY.yaml] [--problems a,b] [--solvers x,y] [--repeat K]
+//  [--jobs J] [--out results.jsonl] [--report DIR] [--rule RULE] [--shard I/N] [--force]`
+#include <fmt/core.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "problems/registry.h"
+#include "runners/cli/commands.h"
+#include "runners/compare.h"
+#include "runners/report_runner.h"
+#include "runners/result_reader.h"
+#include "solvers/registry.h"
+
+namespace pneuma::cli {
+namespace {
+
+struct CompareOptions {
+  std::string study;
+  std::string problems, solvers;
+  int repeat = 0;
+  int jobs = 1;
+  std::string out = "results.jsonl";
+  std::string report;
+  std::string rule;
+  std::string shard = "0/1";
+  bool force = false;
+  bool quiet = false;
+};
+
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+void RunCompare(const CompareOptions& o) {
+  StudySpec spec = o.study.empty() ? StudySpec{} : LoadStudyFile(o.study);
+  if (!o.problems.empty()) {
+    spec.problems.clear();
+    for (const auto& p : SplitList(o.problems)) AddStudyProblem(spec, p);
+  } else if (spec.problems.empty()) {
+    for (const auto& p : ShippedProblems()) AddStudyProblem(spec, p.name);
+  }
+  if (!o.solvers.empty()) {
+    spec.solvers = SplitList(o.solvers);
+    for (const auto& s : spec.solvers) MakeSolver(s);  // unknown names list the valid ones
+  } else if (spec.solvers.empty()) {
+    spec.solvers = SolverNames();
+  }
+  if (o.repeat > 0) spec.repeat = o.repeat;
+  if (!o.rule.empty()) spec.rule = o.rule;
+  const RankRule rule = RankRule::Parse(spec.rule);
+  if (o.jobs < 1) throw std::invalid_argument("--jobs: expected >= 1");
+  RunOptions run;
+  run.out = o.out;
+  run.jobs = o.jobs;
+  run.progress = !o.quiet;
+  ParseShard(o.shard, run.shard_index, run.shard_count);
+  if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+
+  std::vector<std::string> skipped;
+  const auto entries = EnumerateEntries(spec, &skipped);
+  if (entries.empty()) throw std::invalid_argument("the study has no entries (no solver supports any of its problems)");
+  for (const auto& s : skipped) fmt::print(stderr, "compare: skipped {}\n", s);
+  const RunSummary summary = RunStudy(spec, entries, run);
+  for (const auto& w : summary.warnings) fmt::print(stderr, "compare: warning: {}\n", w);
+  fmt::print(stderr, "compare: {} entries in this shard, {} already in {}, {} run, {} not converged\n",
+             summary.total, summary.already, o.out, summary.ran, summary.failed);
+
+  // Rank this study's lines (the file may hold other studies too).
+  const std::string hash = StudyHash(spec);
+  std::vector<nlohmann::json> mine;
+  for (auto& l : ReadResultFile(o.out).lines)
+    if (l.contains("study") && l["study"].value("hash", "") == hash) mine.push_back(std::move(l));
+  const auto rows = Summarize(mine, rule);
+  fmt::print("{}", FormatTable(rows, rule));
+  const auto dir = std::filesystem::path(o.out).parent_path();
+  const std::string winner_path = (dir / "winner.json").string();
+  std::ofstream(winner_path) << WinnerJson(rows, rule).dump(2) << "\n";
+  fmt::print("winner file: {}\n", winner_path);
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
+}
+
+}  // namespace
+
+void AddCompareCommand(CLI::App& app) {
+  auto o = std::make_shared<CompareOptions>();
+  auto* cmd = app.add_subcommand("compare", "Batch solver comparison: every problem x solver, ranked");
+  cmd->add_option("study", o->study, "Study YAML (problems, solvers, repeat, rule, settings)");
+  cmd->add_option("--problems", o->problems, "Comma-separated problems (shipped names or files)");
+  cmd->add_option("--solvers", o->solvers, "Comma-separated solvers");
+  cmd->add_option("--repeat", o->repeat, "Solves per entry (default 3)");
+  cmd->add_option("--jobs", o->jobs, "Entries run in parallel (threads)");
+  cmd->add_option("--out", o->out, "Result lines (.jsonl), appended; finished entries are skipped on rerun");
+  cmd->add_option("--report", o->report, "Write the HTML/Markdown report into this directory");
+  cmd->add_option("--rule", o->rule, "Winner rule: best-cost (default) or realtime:BUDGET_MS");
+  cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
+  cmd->add_flag("--force", o->force, "Delete an existing --out file first instead of resuming");
+  cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->callback([o] { RunCompare(*o); });
+}
+
+}  // namespace pneuma::cli

@@ -1,0 +1,32 @@
+# One GoogleTest executable per test folder, picked up by glob so each folder
+# owns its files; CTest sees every TEST through gtest_discover_tests.
+include(GoogleTest)
+
+function(pneuma_test_folder folder)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
+  if(NOT srcs)
+    return()
+  endif()
+  set(target test_${folder})
+  add_executable(${target} ${srcs})
+  target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main fmt::fmt)
+  target_compile_definitions(${target} PRIVATE PNEUMA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              PNEUMA_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  pneuma_warnings(${target})
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+endfunction()
+
+pneuma_test_folder(models pneuma_models)
+pneuma_test_folder(problems pneuma_problems)
+pneuma_test_folder(hardware pneuma_hardware)
+pneuma_test_folder(solvers pneuma_solvers)
+
+# find_package(pneuma) works for a downstream project.
+add_test(NAME install.consumer
+         COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${PROJECT_BINARY_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer_test.cmake)
+set_tests_properties(install.consumer PROPERTIES LABELS install TIMEOUT 600)
+
+# The Python report: synthetic results through reports/make_report.py, every figure checked.
+add_test(NAME reports.make_report COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/reports/test_report.py)
+set_tests_properties(reports.make_report PROPERTIES LABELS reports TIMEOUT 300)

@@ -1,0 +1,22 @@
+# Installs the build tree into a scratch prefix, then configures, builds and
+# runs a downstream project that uses find_package(pneuma).
+set(prefix "${BIN}/install-test/prefix")
+set(cbuild "${BIN}/install-test/consumer")
+file(REMOVE_RECURSE "${BIN}/install-test")
+execute_process(COMMAND ${CMAKE_COMMAND} --install "${BIN}" --prefix "${prefix}" RESULT_VARIABLE rc OUTPUT_QUIET)
+if(rc)
+  message(FATAL_ERROR "cmake --install failed (${rc})")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} -S "${SRC}/tests/install/consumer" -B "${cbuild}" -G Ninja
+                        -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "consumer configure failed (${rc})")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build "${cbuild}" RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "consumer build failed (${rc})")
+endif()
+execute_process(COMMAND "${cbuild}/consumer" RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "consumer run failed (${rc})")
+endif()
