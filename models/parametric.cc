@@ -9,10 +9,11 @@ namespace pneuma {
 std::string ParametricParams::Explain(double u_min, double u_max) const {
   const double all[] = {c2, c3, c4, c5, c6, c7, c8, c9, cg};
   for (double v : all)
-    if (!std::isfinite(v)) return "parametric constants must be finite";
+    if (!std::isfinite(v)) return "params: every constant must be finite";
   if (!(cg > 0)) return fmt::format("params.cg must be > 0 V (got {})", cg);
   if (c6 < 0) return fmt::format("params.c6 must be >= 0 (got {})", c6);
-  if (c3 < 0 || c4 < 0) return "params.c3 and params.c4 must be >= 0 (steady state must rise with u)";
+  if (c3 < 0) return fmt::format("params.c3 must be >= 0 so the steady state rises with u (got {})", c3);
+  if (c4 < 0) return fmt::format("params.c4 must be >= 0 so the steady state rises with u (got {})", c4);
   // r(u) is convex in u (c7 >= 0) or concave (c7 < 0); check its minimum over
   // the range: the endpoints and the interior stationary point.
   double worst = std::min(RelaxationRate(*this, u_min), RelaxationRate(*this, u_max));
@@ -22,7 +23,7 @@ std::string ParametricParams::Explain(double u_min, double u_max) const {
     if (u_star > u_min && u_star < u_max) worst = std::min(worst, RelaxationRate(*this, u_star));
   }
   if (!(worst > 0))
-    return fmt::format("rate r(u) must stay > 0 over u in [{}, {}] V; its minimum is {:.4g} 1/s", u_min, u_max,
+    return fmt::format("params.c7/c8/c9/cg: the rate r(u) must stay > 0 over u in [{}, {}] V; its minimum is {:.4g} 1/s", u_min, u_max,
                        worst);
   return {};
 }

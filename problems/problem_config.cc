@@ -14,12 +14,13 @@ std::string Expect(const char* key, const char* what, double got) {
 }
 
 std::string ExplainReference(const ReferenceConfig& r, bool joint) {
-  const char* unit = joint ? "rad" : "kPa";
-  (void)unit;
+  // Keys as the problem file spells them: pressures in kPa, the joint's angle in rad.
+  const std::string u = joint ? "_rad" : "_kPa";
+  const std::string offset = "reference.offset" + u, amplitude = "reference.amplitude" + u;
   switch (r.kind) {
     case ReferenceKind::kSine:
-      if (!Finite(r.offset)) return Expect("reference.offset", "a finite number", r.offset);
-      if (!Finite(r.amplitude)) return Expect("reference.amplitude", "a finite number", r.amplitude);
+      if (!Finite(r.offset)) return Expect(offset.c_str(), "a finite number", r.offset);
+      if (!Finite(r.amplitude)) return Expect(amplitude.c_str(), "a finite number", r.amplitude);
       if (!(Finite(r.freq_hz) && r.freq_hz >= 0)) return Expect("reference.freq_hz", ">= 0 Hz", r.freq_hz);
       if (!Finite(r.phase_rad)) return Expect("reference.phase_rad", "a finite number", r.phase_rad);
       return {};
@@ -27,7 +28,7 @@ std::string ExplainReference(const ReferenceConfig& r, bool joint) {
     case ReferenceKind::kRandom:
     case ReferenceKind::kJump:
       if (!Finite(r.low) || !Finite(r.high) || !(r.low < r.high))
-        return fmt::format("reference.low/high: expected finite low < high, got {} and {}", r.low, r.high);
+        return fmt::format("reference.low{0}/high{0}: expected finite low < high, got {1} and {2}", u, r.low, r.high);
       if (r.kind != ReferenceKind::kJump && !(Finite(r.hold_s) && r.hold_s > 0))
         return Expect("reference.hold_s", "> 0 s", r.hold_s);
       if (r.kind == ReferenceKind::kRandom && !(Finite(r.cutoff_hz) && r.cutoff_hz > 0))
@@ -36,13 +37,13 @@ std::string ExplainReference(const ReferenceConfig& r, bool joint) {
         if (!(Finite(r.mean_interval_s) && r.mean_interval_s > 0))
           return Expect("reference.mean_interval_s", "> 0 s", r.mean_interval_s);
         if (!(Finite(r.amplitude) && r.amplitude >= 0 && 2 * r.amplitude < r.high - r.low))
-          return Expect("reference.amplitude", ">= 0 and below half of high - low", r.amplitude);
+          return Expect(amplitude.c_str(), ">= 0 and below half of high - low", r.amplitude);
         if (!(Finite(r.freq_hz) && r.freq_hz >= 0)) return Expect("reference.freq_hz", ">= 0 Hz", r.freq_hz);
       }
       return {};
     case ReferenceKind::kLevels:
       if (r.times_s.empty() || r.times_s.size() != r.levels.size())
-        return fmt::format("reference.times_s/levels: expected two lists of equal, non-zero length, got {} and {}",
+        return fmt::format("reference.times_s/levels{}: expected two lists of equal, non-zero length, got {} and {}", u,
                            r.times_s.size(), r.levels.size());
       if (r.times_s[0] != 0.0) return Expect("reference.times_s[0]", "0", r.times_s[0]);
       for (size_t i = 0; i < r.times_s.size(); ++i) {
@@ -86,17 +87,17 @@ std::string ProblemConfig::Explain() const {
            "their own volumes)";
   switch (model) {
     case ModelKind::kParametric:
-      if (auto why = parametric.Explain(u_min, u_max); !why.empty()) return "model.params: " + why;
+      if (auto why = parametric.Explain(u_min, u_max); !why.empty()) return "model." + why;
       break;
     case ModelKind::kThinPlate:
-      if (auto why = thinplate.Explain(); !why.empty()) return "model.thinplate: " + why;
+      if (auto why = thinplate.Explain(); !why.empty()) return "model.thinplate." + why;
       if (integrator.kind == Integrator::kRk4 && integrator.substeps < 1)
         return fmt::format("model.substeps: expected an integer >= 1, got {}", integrator.substeps);
       if (!(integrator.rtol > 0 && integrator.atol > 0)) return "model.rtol/atol: expected > 0";
       break;
     case ModelKind::kJoint:
-      if (auto why = parametric.Explain(u_min, u_max); !why.empty()) return "model.params: " + why;
-      if (auto why = joint.Explain(); !why.empty()) return "model.joint: " + why;
+      if (auto why = parametric.Explain(u_min, u_max); !why.empty()) return "model." + why;
+      if (auto why = joint.Explain(); !why.empty()) return "model." + why;
       if (joint_substeps < 1) return fmt::format("model.substeps: expected an integer >= 1, got {}", joint_substeps);
       break;
   }

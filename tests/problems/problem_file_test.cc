@@ -560,10 +560,10 @@ TEST(ProblemFileErrors, JointWithMovingPiston) {
 
 TEST(ProblemFileErrors, RangeErrorsFromExplainNameTheFile) {
   // Cross-field rule: the parametric rate must stay positive over the bounds.
-  EXPECT_CONTAINS(ErrorOf("model: {params: {c9: -50}}\n"), "bad.yaml: model.params: rate r(u) must stay > 0");
+  EXPECT_CONTAINS(ErrorOf("model: {params: {c9: -50}}\n"), "bad.yaml: model.params.c7/c8/c9/cg: the rate r(u) must stay > 0");
   EXPECT_CONTAINS(ErrorOf("reference: {kind: levels, times_s: [0, 1], levels_kPa: [200]}\n"),
-                  "bad.yaml: reference.times_s/levels: expected two lists of equal, non-zero length");
-  EXPECT_CONTAINS(ErrorOf("problem: chamber-thinplate\nmodel: {thinplate: {gas: {C: 1.5}}}\n"), "bad.yaml: model.thinplate: gas.C");
+                  "bad.yaml: reference.times_s/levels_kPa: expected two lists of equal, non-zero length");
+  EXPECT_CONTAINS(ErrorOf("problem: chamber-thinplate\nmodel: {thinplate: {gas: {C: 1.5}}}\n"), "bad.yaml: model.thinplate.gas.C must be in (0, 1]");
 }
 
 TEST(ProblemFileErrors, ResolveProblemNamesOrFiles) {

@@ -816,28 +816,16 @@ TEST(Problem, ExplainCatchesMalformedProblems) {
   EXPECT_NE(bad.Explain(), "");
 }
 
-// ---- known bugs in files this folder does not own (skipped so the suite stays green) ------
-// Each test states the bug and the fix; PNEUMA_RUN_KNOWN_BUGS=1 runs them (they fail until fixed).
+// ---- regressions: bugs found by these tests and fixed in the problem layer ------
 
-bool RunKnownBugs() { return std::getenv("PNEUMA_RUN_KNOWN_BUGS") != nullptr; }
-
-TEST(KnownBugs, HandWithJointKindIsRejected) {
-  if (!RunKnownBugs()) GTEST_SKIP() << "BUG (problem_config.cc / build_problem.cc): a hand config with model = kJoint passes "
-                  "ProblemConfig::Explain and BuildHand silently builds thin-plate blocks (BuildChamber's else "
-                  "branch). Fix: in ProblemConfig::Explain add `if (hand && model == ModelKind::kJoint) return "
-                  "\"model.kind: hand problems need parametric or thinplate actuators, got joint\";`.";
+TEST(Regression, HandWithJointKindIsRejected) {
   ProblemConfig c = ShippedProblemConfig("hand-40");
   c.model = ModelKind::kJoint;
   EXPECT_NE(c.Explain(), "");
   EXPECT_THROW(BuildProblem(c), std::invalid_argument);
 }
 
-TEST(KnownBugs, MovingVolumeWithJointOrHandIsExplained) {
-  if (!RunKnownBugs()) GTEST_SKIP() << "BUG (problem_config.cc): volume.moving with the joint passes Explain; BuildProblem then "
-                  "fails only in Problem::Explain with 'dynamics read inputs of 2 actuators; the input schedule "
-                  "does not match' (MakeMovingChamber has one actuator), and with hand BuildHand silently drops "
-                  "the motion. Fix: in ProblemConfig::Explain add `if (volume.moving && (hand || model == "
-                  "ModelKind::kJoint)) return \"model.motion: only for single-chamber problems\";`.";
+TEST(Regression, MovingVolumeWithJointOrHandIsExplained) {
   ProblemConfig c = ShippedProblemConfig("joint-1dof");
   c.volume.moving = true;
   EXPECT_NE(c.Explain(), "");
@@ -846,22 +834,13 @@ TEST(KnownBugs, MovingVolumeWithJointOrHandIsExplained) {
   EXPECT_NE(h.Explain(), "");
 }
 
-TEST(KnownBugs, JointStepReferenceIsInRadians) {
-  if (!RunKnownBugs()) GTEST_SKIP() << "BUG (registry.cc): joint-1dof inherits chamber-sine's low/high = 150/550 (kPa values) for "
-                  "its angle reference, so kind steps/random/jump on joint-1dof target 150..550 rad. Fix: in "
-                  "Joint1Dof() set c.reference.low = -0.3; c.reference.high = 0.3; (within th_max = 0.5).";
+TEST(Regression, JointStepReferenceIsInRadians) {
   const ProblemConfig c = ShippedProblemConfig("joint-1dof");
   EXPECT_LE(std::abs(c.reference.low), c.joint.th_max);
   EXPECT_LE(std::abs(c.reference.high), c.joint.th_max);
 }
 
-TEST(KnownBugs, RepeatedShiftsKeepStepBoundariesConsistent) {
-  if (!RunKnownBugs()) GTEST_SKIP() << "BUG (reference.cc): an MPC loop that shifts with SetStartTime(t0 + dt) "
-                  "accumulates t0 by addition; where a node falls on a steps/random segment boundary, t0' + k*dt "
-                  "and t0 + (k+1)*dt differ by an ulp and land in different segments, so the shifted horizon's "
-                  "reference jumps by a whole level (here after a few hundred shifts of chamber-steps). Fix: in "
-                  "Steps::Segment use std::floor(t / hold_ + 1e-9) (and the same snap in Levels/Jump lookups), "
-                  "or have SetStartTime callers pass t_start + m * dt instead of accumulating.";
+TEST(Regression, RepeatedShiftsKeepStepBoundariesConsistent) {
   Problem p = Build("chamber-steps");
   int mismatches = 0;
   for (int m = 0; m < 2000; ++m) {
@@ -872,11 +851,7 @@ TEST(KnownBugs, RepeatedShiftsKeepStepBoundariesConsistent) {
   EXPECT_EQ(mismatches, 0);
 }
 
-TEST(KnownBugs, MaxViolationOfANonFiniteTrajectoryIsNotZero) {
-  if (!RunKnownBugs()) GTEST_SKIP() << "BUG (ocp.cc): Problem::MaxViolation folds with std::max, which drops NaN, so a trajectory "
-                  "with a NaN command (or NaN states after an integrator failure) reports violation 0, i.e. "
-                  "feasible. Fix: return std::numeric_limits<double>::infinity() (or NaN) as soon as a u, or a "
-                  "constraint value g, is not finite.";
+TEST(Regression, MaxViolationOfANonFiniteTrajectoryIsNotZero) {
   const Problem p = Build("chamber-sine");
   Trajectory traj;
   traj.Resize(p.N, p.nx(), p.nu());
