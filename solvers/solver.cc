@@ -63,7 +63,16 @@ Solver::Solver(SolverSettings settings) : settings_(settings) {
 }
 Solver::~Solver() = default;
 
-std::string Solver::ExplainUnsupported(const Problem&) const { return {}; }
+std::string Solver::DoExplainUnsupported(const Problem&) const { return {}; }
+
+std::string Solver::ExplainUnsupported(const Problem& p) const {
+  if (p.separable() && settings_.block_mode == BlockMode::kBlocks) {
+    for (const Problem& b : p.blocks)
+      if (auto why = DoExplainUnsupported(b); !why.empty()) return "block " + b.name + ": " + why;
+    return {};
+  }
+  return DoExplainUnsupported(p);
+}
 bool Solver::SetBackendOption(const std::string&, const std::string&) { return false; }
 void Solver::DescribeBackendSettings(std::map<std::string, std::string>&) const {}
 

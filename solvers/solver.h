@@ -39,8 +39,9 @@ class Solver {
   Solver& operator=(const Solver&) = delete;
 
   virtual std::string name() const = 0;
-  /// Empty when this backend can solve p, else why not.
-  virtual std::string ExplainUnsupported(const Problem& p) const;
+  /// Empty when this backend can solve p, else why not. On the block path
+  /// (separable p, BlockMode::kBlocks) every block is asked instead of the stack.
+  std::string ExplainUnsupported(const Problem& p) const;
 
   /// Sets a setting from text (CLI --set key=value). Throws std::invalid_argument
   /// naming the valid keys on an unknown key or a bad value.
@@ -61,6 +62,8 @@ class Solver {
   const SolveResult& last_result() const { return result_; }
 
  protected:
+  /// The backend's own support check for one (non-block) problem.
+  virtual std::string DoExplainUnsupported(const Problem& p) const;
   virtual void DoSetup(const Problem& p, int max_horizon) = 0;
   /// Fills r: status, us (and xs), iterations, trace, gains. The base then
   /// rolls us out through F (unless xs_are_rollout) and evaluates J and violations.

@@ -9,7 +9,7 @@ namespace pneuma {
 DdpSolver::DdpSolver(std::string name, ControlLimits limits, SolverSettings s, DdpSettings ds)
     : Solver(s), name_(std::move(name)), limits_(limits), ddp_(ds) {}
 
-std::string DdpSolver::ExplainUnsupported(const Problem& p) const {
+std::string DdpSolver::DoExplainUnsupported(const Problem& p) const {
   if (!p.constraints.empty())
     return "path constraints are not handled by plain DDP (use alddp or ipopt-ms)";
   return {};

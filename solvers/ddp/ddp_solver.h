@@ -12,7 +12,7 @@ class DdpSolver : public Solver {
  public:
   DdpSolver(std::string name, ControlLimits limits, SolverSettings s = {}, DdpSettings ds = {});
   std::string name() const override { return name_; }
-  std::string ExplainUnsupported(const Problem& p) const override;
+  std::string DoExplainUnsupported(const Problem& p) const override;
   const DdpSettings& ddp_settings() const { return ddp_; }
 
  protected:

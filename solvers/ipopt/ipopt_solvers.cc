@@ -1,7 +1,13 @@
+// The factories of the registry's Ipopt entries.
 #include "solvers/ipopt/ipopt_solvers.h"
-#include <stdexcept>
+
+#include "solvers/ipopt/collocation.h"
+#include "solvers/ipopt/multiple_shooting.h"
+
 namespace pneuma {
-std::unique_ptr<Solver> MakeIpoptMultipleShooting() { throw std::logic_error("ipopt-ms not built"); }
-std::unique_ptr<Solver> MakeIpoptCollocation() { throw std::logic_error("ipopt-dircol not built"); }
-bool IpoptAvailable() { return false; }
-}
+
+std::unique_ptr<Solver> MakeIpoptMultipleShooting() { return std::make_unique<ipopt::IpoptMultipleShooting>(); }
+std::unique_ptr<Solver> MakeIpoptCollocation() { return std::make_unique<ipopt::IpoptCollocation>(); }
+bool IpoptAvailable() { return true; }
+
+}  // namespace pneuma
