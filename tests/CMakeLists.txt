@@ -30,3 +30,6 @@ set_tests_properties(install.consumer PROPERTIES LABELS install TIMEOUT 600)
 # The Python report: synthetic results through reports/make_report.py, every figure checked.
 add_test(NAME reports.make_report COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/reports/test_report.py)
 set_tests_properties(reports.make_report PROPERTIES LABELS reports TIMEOUT 300)
+add_test(NAME reports.real_compare_run
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reports/real_run_test.sh $<TARGET_FILE:pneuma> ${PROJECT_SOURCE_DIR})
+set_tests_properties(reports.real_compare_run PROPERTIES LABELS reports TIMEOUT 600)

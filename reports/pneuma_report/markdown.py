@@ -11,7 +11,8 @@ def winners_rows(rep):
     """[(problem, winner, J, total ms)] and the rule text, from winner.json or recomputed."""
     if rep.winner_file:
         return rep.winner_file.rule, f"from {rep.winner_file.path}", [
-            (p, w, "", "") for p, w in rep.winner_file.winners]
+            (p, w, fmt_num(c) if isinstance(c, (int, float)) else "\u2014",
+             fmt_ms(m) if isinstance(m, (int, float)) else "\u2014") for p, w, c, m in rep.winner_file.winners]
     rows = []
     for ps in rep.summaries:
         if ps.winner:

@@ -73,7 +73,7 @@ def build_report(paths, out_dir, stream=sys.stderr):
     winner_file = table.load_winner_file(candidates, stream)
     if winner_file:
         names = {}
-        for problem, text in winner_file.winners:
+        for problem, text, _cost, _ms in winner_file.winners:
             names.setdefault(problem, set()).add(table.winner_solver_name(text))
         for ps in summaries:
             for row in ps.rows:

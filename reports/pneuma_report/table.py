@@ -92,7 +92,8 @@ def summarize(records):
     """Comparison summaries, one per problem, in order of first appearance."""
     groups = {}
     for r in records:
-        k = (r["problem"], r["solver"], r.get("entry_index"))
+        # Repeats of one entry share problem, solver and settings: one row.
+        k = (r["problem"], r["solver"], json.dumps(r.get("settings"), sort_keys=True))
         groups.setdefault(k, []).append(r)
     per_problem = {}
     for (problem, solver, entry), lines in groups.items():
@@ -146,7 +147,7 @@ def _describe(value):
         return value
     if isinstance(value, dict):
         head = value.get("solver") or value.get("winner") or value.get("label")
-        rest = {k: v for k, v in value.items() if k not in ("solver", "winner", "label", "problem")
+        rest = {k: v for k, v in value.items() if k not in ("solver", "winner", "label", "problem", "cost", "median_ms")
                 and isinstance(v, (str, int, float, bool)) and not isinstance(v, bool)}
         extra = ", ".join(f"{k}={v:.8g}" if isinstance(v, float) else f"{k}={v}" for k, v in rest.items())
         if head is None:
@@ -183,13 +184,15 @@ def load_winner_file(candidates, stream):
             w = {k: v for k, v in data.items() if k != "rule"}
         winners = []
         if isinstance(w, dict):
-            winners = [(str(k), _describe(v)) for k, v in w.items()]
+            winners = [(str(k), _describe(v), v.get("cost") if isinstance(v, dict) else None,
+                        v.get("median_ms") if isinstance(v, dict) else None) for k, v in w.items()]
         elif isinstance(w, list):
             for item in w:
                 if isinstance(item, dict):
-                    winners.append((str(item.get("problem", "?")), _describe(item)))
+                    winners.append((str(item.get("problem", "?")), _describe(item), item.get("cost"),
+                                    item.get("median_ms")))
                 else:
-                    winners.append(("?", _describe(item)))
+                    winners.append(("?", _describe(item), None, None))
         return WinnerFile(path, rule, winners)
     return None
 
