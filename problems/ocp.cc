@@ -77,6 +77,26 @@ void Problem::SetStartTime(double start) {
   }
 }
 
+void Problem::SetInitialState(ConstVec x) {
+  x0 = x;
+  int offset = 0;
+  for (Problem& b : blocks) {
+    b.SetInitialState(x.segment(offset, b.nx()));
+    offset += b.nx();
+  }
+}
+
+void Problem::HoldInputs(const ActuatorInputs* inputs) {
+  const int ne = n_exo();
+  for (int k = 0; k <= N; ++k)
+    for (int a = 0; a < ne; ++a) exo[static_cast<size_t>(k) * ne + a] = inputs[a];
+  int offset = 0;
+  for (Problem& b : blocks) {
+    b.HoldInputs(inputs + offset);
+    offset += b.n_exo();
+  }
+}
+
 std::string Problem::Explain() const {
   if (!dynamics) return "problem has no dynamics";
   if (!cost) return "problem has no cost";

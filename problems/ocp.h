@@ -63,6 +63,11 @@ struct Problem {
   /// Moves the horizon to start at t0 and re-samples references and inputs
   /// (and those of every block). Allocation-free once sized.
   void SetStartTime(double t0);
+  /// Sets x0, and each block's slice of it. Allocation-free.
+  void SetInitialState(ConstVec x);
+  /// Holds measured inputs over the whole horizon: inputs[a] for actuator a
+  /// (n_exo() entries) at every node, blocks included. Allocation-free.
+  void HoldInputs(const ActuatorInputs* inputs);
   /// Sizes exo/ref for N and samples them at t0.
   void Resample();
   /// Empty when the problem is well-formed, else a readable reason.

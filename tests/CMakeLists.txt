@@ -20,6 +20,7 @@ pneuma_test_folder(models pneuma_models)
 pneuma_test_folder(problems pneuma_problems)
 pneuma_test_folder(hardware pneuma_hardware)
 pneuma_test_folder(solvers pneuma_solvers)
+pneuma_test_folder(runners pneuma_runners)
 
 # find_package(pneuma) works for a downstream project.
 add_test(NAME install.consumer

@@ -10,5 +10,8 @@ void AddSolveCommand(CLI::App& app);
 void AddCompareCommand(CLI::App& app);
 void AddMergeCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
+void AddRigCommand(CLI::App& app);
+void AddMpcCommand(CLI::App& app);
+void AddExperimentCommand(CLI::App& app);
 
 }  // namespace pneuma::cli

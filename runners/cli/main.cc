@@ -15,6 +15,9 @@ int main(int argc, char** argv) {
   pneuma::cli::AddCompareCommand(app);
   pneuma::cli::AddMergeCommand(app);
   pneuma::cli::AddReportCommand(app);
+  pneuma::cli::AddRigCommand(app);
+  pneuma::cli::AddMpcCommand(app);
+  pneuma::cli::AddExperimentCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

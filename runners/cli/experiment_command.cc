@@ -1,0 +1,27 @@
+// `pneuma experiment mpc-vs-pidf|robustness|hand [--out DIR] [--duration S] [--solver NAME]`
+#include <fmt/core.h>
+#include <unistd.h>
+
+#include <climits>
+
+#include "runners/cli/commands.h"
+#include "runners/mpc/experiments.h"
+
+namespace pneuma::cli {
+
+void AddExperimentCommand(CLI::App& app) {
+  auto o = std::make_shared<ExperimentOptions>();
+  auto* cmd = app.add_subcommand("experiment", "Run a real-time experiment: mpc-vs-pidf, robustness or hand");
+  cmd->add_option("name", o->name, "mpc-vs-pidf | robustness | hand")->required();
+  cmd->add_option("--out", o->out_dir, "Directory for NAME.jsonl (default out/experiments)");
+  cmd->add_option("--duration", o->duration_s, "Seconds of plant time (default: 6, 6, 60)");
+  cmd->add_option("--solver", o->solver, "MPC solver backend (default boxddp)");
+  cmd->callback([o] {
+    char self[PATH_MAX];
+    const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+    if (n > 0) o->pneuma_binary.assign(self, static_cast<size_t>(n));
+    fmt::print("results: {}\n", RunExperiment(*o));
+  });
+}
+
+}  // namespace pneuma::cli

@@ -1,0 +1,226 @@
+#include "runners/mpc/mpc_controller.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "problems/build_problem.h"
+
+namespace pneuma {
+namespace {
+
+double Seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver> solver, MpcSettings settings)
+    : problem_(BuildProblem(config)), solver_(std::move(solver)), settings_(settings) {
+  n_act_ = static_cast<int>(problem_.pressure_index.size());
+  bool chambers = n_act_ >= 1 && n_act_ <= kMaxActuators && problem_.nx() == 2 * n_act_ && problem_.nu() == n_act_ &&
+                  problem_.n_exo() == n_act_;
+  for (int a = 0; chambers && a < n_act_; ++a) chambers = problem_.pressure_index[a] == 2 * a;
+  if (!chambers)
+    throw std::invalid_argument(problem_.name +
+                                ": MPC over the wire needs chamber actuators with state [p, w] each "
+                                "(the joint problem needs an angle estimate from the length sensors, not built yet)");
+  if (!(settings_.feedback >= 0 && settings_.feedback <= 1))
+    throw std::invalid_argument("--feedback: expected a scale in [0, 1]");
+  if (settings_.iterations < 1) throw std::invalid_argument("--iterations: expected >= 1");
+  solver_->Set("max_iterations", std::to_string(settings_.iterations));
+  solver_->Setup(problem_, problem_.N);
+  warm_.Resize(problem_.N, problem_.nx(), problem_.nu());
+  x0_.setZero(problem_.nx());
+  inputs_.assign(n_act_, ActuatorInputs{});
+  policies_.ForEach([&](Policy& p) { p.Resize(problem_.N, problem_.nx(), problem_.nu()); });
+  for (auto& u : last_u_) u.store(settings_.u_safe);
+  for (auto& b : bias_) b.store(0.0);
+  predicted_.setZero(problem_.nx());
+  last_x_model_.setZero(problem_.nx());
+  last_u_plan_.setZero(problem_.nu());
+  predict_data_ = problem_.dynamics->CreateData();
+  if (!(settings_.disturbance_gain >= 0 && settings_.disturbance_gain <= 1))
+    throw std::invalid_argument("disturbance gain: expected a value in [0, 1]");
+}
+
+MpcController::~MpcController() { StopPlanner(); }
+
+void MpcController::Reset() {
+  // The planner notices the generation change and drops its warm start; the
+  // reply path answers safe values until a plan from the new run arrives.
+  reset_generation_.fetch_add(1);
+  for (auto& u : last_u_) u.store(settings_.u_safe);
+  last_policy_stamp_ = 0;
+}
+
+void MpcController::Offer(const PlantSample& s) {
+  samples_.WriteSlot() = s;
+  samples_.Publish();
+}
+
+void MpcController::PlanNow(const PlantSample& s) { Plan(s); }
+
+void MpcController::Plan(const PlantSample& s) {
+  const double start = Seconds();
+  const uint64_t generation = reset_generation_.load();
+  if (generation != planner_generation_) {
+    planner_generation_ = generation;
+    have_warm_ = false;
+    have_prediction_ = false;
+    for (auto& b : bias_) b.store(0.0);
+    Policy& slot = policies_.WriteSlot();
+    slot.Clear();
+    policies_.Publish();
+  }
+  // Disturbance estimate: innovation of the model's one-step prediction from
+  // the previous plan's state under the command actually sent since then.
+  const double gain = settings_.disturbance_gain;
+  if (gain > 0 && have_prediction_ && std::abs(s.t - prediction_t_ - problem_.dt) < 0.5 * problem_.dt) {
+    for (int a = 0; a < n_act_; ++a) last_u_plan_[a] = last_u_[a].load();
+    problem_.dynamics->Step(problem_.View(0), last_x_model_, last_u_plan_, predicted_, *predict_data_);
+    for (int a = 0; a < n_act_; ++a) {
+      if ((s.bad_mask >> a) & 1u) continue;
+      const double innovation = s.p[a] * 1e-6 - bias_[a].load() - predicted_[2 * a];
+      if (std::isfinite(innovation)) bias_[a].store(bias_[a].load() + gain * innovation);
+    }
+  }
+  // x0 (model coordinates) from the measurement and the command last sent;
+  // inputs held over the horizon.
+  for (int a = 0; a < n_act_; ++a) {
+    const bool bad = (s.bad_mask >> a) & 1u;
+    x0_[2 * a] = bad ? problem_.x0[2 * a] : s.p[a] * 1e-6 - bias_[a].load();
+    x0_[2 * a + 1] = last_u_[a].load();
+    if (!bad) inputs_[a] = ActuatorInputs{s.v[a], s.v_dot[a], s.p_c, s.p_r};
+  }
+  problem_.SetStartTime(s.t);
+  problem_.HoldInputs(inputs_.data());
+  problem_.SetInitialState(x0_);
+  if (gain > 0) ShiftReferences();
+  last_x_model_ = x0_;
+  prediction_t_ = s.t;
+  have_prediction_ = x0_.allFinite();
+  // Warm start: the previous solution shifted by the elapsed whole steps.
+  const Trajectory* warm = nullptr;
+  if (have_warm_) {
+    const int shift = std::max(0, static_cast<int>(std::lround((s.t - warm_t0_) / problem_.dt)));
+    const int N = problem_.N;
+    if (shift < N) {
+      for (int k = 0; k < N; ++k) warm_.us[k] = warm_.us[std::min(k + shift, N - 1)];
+      warm = &warm_;
+    }
+  }
+  bool ok = false;
+  try {
+    if (fault_.load() == Fault::kThrow) throw std::runtime_error("injected planner fault");
+    const SolveResult& r = solver_->Solve(problem_, warm);
+    const bool finite = std::isfinite(r.cost) && (fault_.load() != Fault::kNan);
+    ok = finite && (IsSuccess(r.status) || r.status == SolveStatus::kMaxIterations ||
+                    r.status == SolveStatus::kTimeLimit);
+    last_iterations_.store(r.iterations);
+    if (ok) {
+      for (int k = 0; k < problem_.N; ++k) warm_.us[k] = r.traj.us[k];
+      warm_t0_ = s.t;
+      have_warm_ = true;
+      Policy& slot = policies_.WriteSlot();
+      slot.Assign(r, problem_.N, s.t, problem_.dt, s.received_ns);
+      policies_.Publish();
+    }
+  } catch (const std::exception&) {
+    ok = false;  // the last good policy stays in use until it runs out
+  }
+  if (!ok) {
+    failures_.fetch_add(1);
+    have_warm_ = false;
+  }
+  plans_.fetch_add(1);
+  const double took = Seconds() - start;
+  last_plan_s_.store(took);
+  if (took > problem_.dt) overruns_.fetch_add(1);
+}
+
+ReplyOutcome MpcController::Reply(const PlantSample& s, uint64_t now_ns, double* u) {
+  ReplyOutcome out;
+  const Policy& policy = policies_.Read();
+  bool usable = policy.valid();
+  if (usable) {
+    for (int a = 0; a < n_act_; ++a) {
+      x_scratch_[2 * a] = s.p[a] * 1e-6 - bias_[a].load();  // model coordinates, as the plan
+      x_scratch_[2 * a + 1] = last_u_[a].load();
+    }
+    const bool inside = policy.Action(s.t, x_scratch_.data(), settings_.feedback, u);
+    if (!inside) {
+      out.flags |= kReplyPastHorizon;
+      usable = false;  // a policy past its horizon is stale: vent
+    }
+    out.policy_age_ns = now_ns > policy.stamp_ns() ? now_ns - policy.stamp_ns() : 0;
+    if (policy.stamp_ns() != last_policy_stamp_) {
+      last_policy_stamp_ = policy.stamp_ns();
+      out.first_use_of_policy = true;
+      out.policy_lag_ns = out.policy_age_ns;
+    }
+  }
+  for (int a = 0; a < n_act_; ++a) {
+    const bool bad = (s.bad_mask >> a) & 1u;
+    if (!usable || bad || !std::isfinite(u[a])) {
+      u[a] = settings_.u_safe;
+      out.flags |= kReplySafe;
+    } else {
+      u[a] = std::clamp(u[a], problem_.u_min[a], problem_.u_max[a]);
+    }
+    last_u_[a].store(u[a]);
+  }
+  return out;
+}
+
+// Tracking p_des with the plant means tracking p_des - b with the model.
+void MpcController::ShiftReferences() {
+  auto shift = [&](Problem& p, int first_actuator) {
+    const int nr = p.n_ref();
+    for (int k = 0; k <= p.N; ++k)
+      for (int j = 0; j < nr; ++j) p.ref[static_cast<size_t>(k) * nr + j] -= bias_[first_actuator + j].load();
+  };
+  if (problem_.separable()) {
+    for (int a = 0; a < n_act_; ++a) shift(problem_.blocks[a], a);
+  }
+  shift(problem_, 0);
+}
+
+double MpcController::DesiredPressure(int a, double t) const {
+  const Problem& p = problem_.separable() ? problem_.blocks[a] : problem_;
+  return p.references.empty() ? std::nan("") : p.references[0]->At(t) * 1e6;
+}
+
+void MpcController::StartPlanner() {
+  if (running_.exchange(true)) return;
+  planner_ = std::thread([this] { PlannerLoop(); });
+}
+
+void MpcController::StopPlanner() {
+  if (!running_.exchange(false)) return;
+  if (planner_.joinable()) planner_.join();
+}
+
+void MpcController::PlannerLoop() {
+  while (running_.load()) {
+    if (!samples_.HasFresh()) {
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+      continue;
+    }
+    const PlantSample& s = samples_.Read();
+    Plan(s);
+  }
+}
+
+PlannerStats MpcController::planner_stats() const {
+  PlannerStats st;
+  st.plans = plans_.load();
+  st.failures = failures_.load();
+  st.overruns = overruns_.load();
+  st.last_iterations = last_iterations_.load();
+  st.last_plan_s = last_plan_s_.load();
+  return st;
+}
+
+}  // namespace pneuma

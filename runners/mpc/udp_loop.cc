@@ -1,0 +1,216 @@
+#include "runners/mpc/udp_loop.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#include "hardware/protocol_session.h"
+#include "hardware/udp.h"
+#include "hardware/wire_protocol.h"
+
+namespace pneuma {
+namespace {
+
+uint64_t NowNs() {
+  return static_cast<uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+}
+
+double Percentile(std::vector<double>& v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+// One log row per answered STATE, fixed size (no allocation while running).
+struct TickRecord {
+  uint32_t seq;
+  uint16_t flags;
+  float t, reply_us, policy_age_ms, plan_ms;
+  uint32_t iterations;
+};
+
+}  // namespace
+
+nlohmann::json UdpLoopSummary::ToJson() const {
+  return {{"states_answered", states_answered}, {"hellos", hellos},
+          {"dropped", dropped},                 {"faults_sent", faults_sent},
+          {"faults_received", faults_received}, {"safe_replies", safe_replies},
+          {"late_replies", late_replies},       {"planner_failures", planner_failures},
+          {"plans", plans},                     {"planner_overruns", planner_overruns},
+          {"reply_us_p50", reply_us_p50},       {"reply_us_p99", reply_us_p99},
+          {"reply_us_max", reply_us_max},       {"policy_lag_ms_p50", lag_ms_p50},
+          {"policy_lag_ms_p99", lag_ms_p99},    {"rmse_kPa", rmse_kPa},
+          {"max_error_kPa", max_error_kPa}};
+}
+
+UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
+  UdpSocket socket(ParseUdpUrl(o.listen));
+  if (o.on_bound) o.on_bound(socket.local_port(), o.on_bound_ctx);
+  SessionSettings ss;
+  ss.n_act = c.n_act();
+  ss.rate_hz = o.rate_hz;
+  ProtocolSession session(ss);
+  const int n = c.n_act();
+  const double period_us = 1e6 / o.rate_hz;
+  // Everything the loop records is sized up front.
+  const size_t capacity = static_cast<size_t>(std::max(1.0, (o.duration_s > 0 ? o.duration_s : 600) * o.rate_hz * 1.2)) + 1000;
+  std::vector<double> reply_us, lag_ms;
+  reply_us.reserve(capacity);
+  lag_ms.reserve(capacity);
+  std::vector<TickRecord> ticks;
+  std::vector<float> tick_p, tick_u, tick_pdes;
+  if (!o.log_path.empty()) {
+    ticks.reserve(capacity);
+    tick_p.reserve(capacity * n);
+    tick_u.reserve(capacity * n);
+    tick_pdes.reserve(capacity * n);
+  }
+  std::vector<double> sq(n, 0), max_err(n, 0);
+  std::vector<long> err_count(n, 0);
+  UdpLoopSummary summary;
+  uint8_t in[kMaxDatagramSize], out[kMaxDatagramSize];
+  double u[kMaxActuators];
+  PlantSample sample;
+  PeerAddress last_peer{};
+  bool have_peer = false;
+  uint32_t last_seq = 0;
+  uint64_t started_ns = 0;
+  if (!o.synchronous_planning) c.StartPlanner();
+  for (;;) {
+    if (o.stop && o.stop->load()) break;
+    // Duration counts plant time (lockstep drivers run faster than the wall
+    // clock); a driver that stops sending ends the run 10 s of wall time later.
+    if (o.duration_s > 0 && started_ns &&
+        (session.plant_time() >= o.duration_s || NowNs() - started_ns > (o.duration_s + 10.0) * 1e9))
+      break;
+    const UdpRecvResult rr = socket.RecvFrom(in, sizeof in, 20000);
+    if (rr.status != UdpStatus::kOk) continue;
+    const uint64_t t_recv = NowNs();
+    const SessionAction action = session.Handle(in, rr.size, rr.from, static_cast<int64_t>(t_recv));
+    if (action.new_run) {
+      c.Reset();
+      ++summary.hellos;
+      if (!started_ns) started_ns = t_recv;
+    }
+    if (action.fault_received) ++summary.faults_received;
+    if (action.reply == SessionReply::kHello) {
+      const size_t len = EncodeHello(action.hello, out, sizeof out);
+      if (len) socket.SendTo(out, len, action.to);
+    } else if (action.reply == SessionReply::kCommand) {
+      const StateMessage& st = session.latest_state();
+      sample.t = session.plant_time();
+      sample.received_ns = t_recv;
+      sample.seq = st.header.seq;
+      sample.n_act = n;
+      sample.p_c = st.p_c;
+      sample.p_r = st.p_r;
+      for (int a = 0; a < n; ++a) {
+        sample.p[a] = st.p[a];
+        sample.v[a] = st.v[a];
+        sample.v_dot[a] = st.v_dot[a];
+      }
+      sample.bad_mask = action.safe_mask;
+      if (action.state_advanced) {
+        if (o.synchronous_planning) c.PlanNow(sample);
+        else c.Offer(sample);
+      }
+      const ReplyOutcome r = c.Reply(sample, NowNs(), u);
+      CommandMessage cmd;
+      cmd.header = action.command_header;
+      if (r.flags & kReplySafe) cmd.header.flags |= kCommandFlagSafeValue;
+      if (r.flags & kReplyPastHorizon) cmd.header.flags |= kCommandFlagPastHorizon;
+      cmd.policy_age_ns = r.policy_age_ns;
+      for (int a = 0; a < n; ++a) cmd.u[a] = u[a];
+      const size_t len = EncodeCommand(cmd, out, sizeof out);
+      if (len) socket.SendTo(out, len, action.to);
+      const double latency_us = (NowNs() - t_recv) * 1e-3;
+      ++summary.states_answered;
+      if (r.flags & kReplySafe) ++summary.safe_replies;
+      if (latency_us > period_us) ++summary.late_replies;
+      if (reply_us.size() < reply_us.capacity()) reply_us.push_back(latency_us);
+      if (r.first_use_of_policy && lag_ms.size() < lag_ms.capacity()) lag_ms.push_back(r.policy_lag_ns * 1e-6);
+      last_peer = action.to;
+      have_peer = true;
+      last_seq = cmd.header.seq;
+      if (action.state_advanced && sample.t >= o.settle_s) {
+        for (int a = 0; a < n; ++a) {
+          if ((sample.bad_mask >> a) & 1u) continue;
+          const double e = (c.DesiredPressure(a, sample.t) - sample.p[a]) * 1e-3;
+          if (!std::isfinite(e)) continue;
+          sq[a] += e * e;
+          ++err_count[a];
+          max_err[a] = std::max(max_err[a], std::abs(e));
+        }
+      }
+      if (action.state_advanced) {
+        if (!o.log_path.empty() && ticks.size() < ticks.capacity()) {
+          const PlannerStats ps = c.planner_stats();
+          ticks.push_back({sample.seq, cmd.header.flags, static_cast<float>(sample.t), static_cast<float>(latency_us),
+                           static_cast<float>(r.policy_age_ns * 1e-6), static_cast<float>(ps.last_plan_s * 1e3),
+                           static_cast<uint32_t>(ps.last_iterations)});
+          for (int a = 0; a < n; ++a) {
+            tick_p.push_back(static_cast<float>(sample.p[a] * 1e-3));
+            tick_u.push_back(static_cast<float>(u[a]));
+            tick_pdes.push_back(static_cast<float>(c.DesiredPressure(a, sample.t) * 1e-3));
+          }
+        }
+      }
+    }
+    if (action.send_fault) {
+      const size_t len = EncodeFault(action.fault, out, sizeof out);
+      if (len) socket.SendTo(out, len, action.to);
+      ++summary.faults_sent;
+    }
+  }
+  c.StopPlanner();
+  // Shutdown: one last COMMAND with every valve at its safe value.
+  if (have_peer) {
+    CommandMessage cmd;
+    cmd.header.type = MessageType::kCommand;
+    cmd.header.seq = last_seq;
+    cmd.header.n_act = static_cast<uint16_t>(n);
+    cmd.header.flags = kCommandFlagSafeValue;
+    for (int a = 0; a < n; ++a) cmd.u[a] = c.u_safe();
+    const size_t len = EncodeCommand(cmd, out, sizeof out);
+    if (len) socket.SendTo(out, len, last_peer);
+  }
+  const PlannerStats ps = c.planner_stats();
+  summary.plans = ps.plans;
+  summary.planner_failures = ps.failures;
+  summary.planner_overruns = ps.overruns;
+  summary.dropped = session.counters().Dropped();
+  summary.reply_us_p50 = Percentile(reply_us, 0.5);
+  summary.reply_us_p99 = Percentile(reply_us, 0.99);
+  summary.reply_us_max = reply_us.empty() ? 0 : reply_us.back();
+  summary.lag_ms_p50 = Percentile(lag_ms, 0.5);
+  summary.lag_ms_p99 = Percentile(lag_ms, 0.99);
+  for (int a = 0; a < n; ++a) {
+    summary.rmse_kPa.push_back(err_count[a] ? std::sqrt(sq[a] / err_count[a]) : 0.0);
+    summary.max_error_kPa.push_back(max_err[a]);
+  }
+  if (!o.log_path.empty()) {
+    std::ofstream log(o.log_path);
+    if (!log) throw std::runtime_error(fmt::format("{}: cannot write the tick log", o.log_path));
+    for (size_t i = 0; i < ticks.size(); ++i) {
+      const TickRecord& tr = ticks[i];
+      nlohmann::json j = {{"seq", tr.seq},           {"t", tr.t},
+                          {"reply_us", tr.reply_us}, {"policy_age_ms", tr.policy_age_ms},
+                          {"plan_ms", tr.plan_ms},   {"iterations", tr.iterations},
+                          {"flags", tr.flags}};
+      std::vector<float> p(tick_p.begin() + i * n, tick_p.begin() + (i + 1) * n);
+      std::vector<float> uu(tick_u.begin() + i * n, tick_u.begin() + (i + 1) * n);
+      std::vector<float> pd(tick_pdes.begin() + i * n, tick_pdes.begin() + (i + 1) * n);
+      j["p_kPa"] = p;
+      j["u"] = uu;
+      j["pdes_kPa"] = pd;
+      log << j.dump() << "\n";
+    }
+  }
+  return summary;
+}
+
+}  // namespace pneuma

@@ -1,0 +1,40 @@
+#pragma once
+// The controller's side of the wire protocol over UDP: answer every STATE at
+// once from the current policy, feed the planner, keep the valves safe.
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "runners/mpc/controller.h"
+
+namespace pneuma {
+
+struct UdpLoopOptions {
+  std::string listen = "udp://127.0.0.1:0";
+  double duration_s = 0;        ///< plant time [s]; 0: until stopped (SIGINT/SIGTERM or `stop`)
+  double rate_hz = 200;         ///< announced in HELLO replies; deadline for reply latency
+  double settle_s = 0.25;       ///< tracking metrics skip the run's first settle_s of plant time
+  std::string log_path;         ///< per-tick JSONL log (written at the end)
+  bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
+  const std::atomic<bool>* stop = nullptr;
+  /// Called once bound, with the actual port (tests bind port 0).
+  void (*on_bound)(int port, void* ctx) = nullptr;
+  void* on_bound_ctx = nullptr;
+};
+
+struct UdpLoopSummary {
+  uint64_t states_answered = 0, hellos = 0, dropped = 0, faults_sent = 0, faults_received = 0;
+  uint64_t safe_replies = 0, late_replies = 0, planner_failures = 0, plans = 0, planner_overruns = 0;
+  double reply_us_p50 = 0, reply_us_p99 = 0, reply_us_max = 0;
+  double lag_ms_p50 = 0, lag_ms_p99 = 0;
+  std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator
+  nlohmann::json ToJson() const;
+};
+
+/// Runs until the duration elapses (counted from the first HELLO) or stop is
+/// set. On exit the last peer gets one more COMMAND with every valve safe.
+UdpLoopSummary RunUdpController(Controller& controller, const UdpLoopOptions& options);
+
+}  // namespace pneuma

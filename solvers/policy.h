@@ -1,0 +1,41 @@
+#pragma once
+// A feedback policy from a solve: u(t, x) = u_ff(t) + scale * K(t) (x - x_nom(t)),
+// queried by the real-time reply path. Sized once; Action() never allocates.
+#include <Eigen/Core>
+#include <vector>
+
+#include "problems/ocp.h"
+#include "solvers/result.h"
+
+namespace pneuma {
+
+class Policy {
+ public:
+  /// Sizes every buffer for horizons up to max_n.
+  void Resize(int max_n, int nx, int nu);
+  /// Copies a solve: controls, nominal states and gains (zero when the
+  /// backend has none) for the horizon starting at t0 [s] with step dt.
+  void Assign(const SolveResult& r, int N, double t0, double dt, uint64_t stamp_ns);
+
+  /// The command at time t [s]. The feed-forward is held over each step (as
+  /// the model assumes); the nominal state is interpolated linearly in time.
+  /// x may be null (feed-forward only). Returns false when t is past the
+  /// horizon (the last command is written) or the policy is empty.
+  bool Action(double t, const double* x, double feedback_scale, double* u) const;
+
+  bool valid() const { return N_ > 0; }
+  double t0() const { return t0_; }
+  double t_end() const { return t0_ + N_ * dt_; }
+  uint64_t stamp_ns() const { return stamp_ns_; }  ///< when the state it used was taken
+  int N() const { return N_; }
+  void Clear() { N_ = 0; }
+
+ private:
+  int N_ = 0, nx_ = 0, nu_ = 0;
+  double t0_ = 0, dt_ = 0;
+  uint64_t stamp_ns_ = 0;
+  std::vector<Eigen::VectorXd> u_, x_;
+  std::vector<Eigen::MatrixXd> K_;
+};
+
+}  // namespace pneuma

@@ -1,0 +1,134 @@
+// `pneuma rig` and `pneuma mpc` as two processes over loopback UDP, exactly
+// as on hardware: every STATE answered in time, the tracking metric sane,
+// and a controller that disappears makes the rig vent.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace {
+
+const std::string kPneuma = std::string(PNEUMA_BINARY_DIR) + "/pneuma";
+
+pid_t Spawn(const std::vector<std::string>& args, const std::string& stderr_path) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    std::freopen(stderr_path.c_str(), "w", stderr);
+    std::freopen("/dev/null", "w", stdout);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int Wait(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+std::string TempDir() {
+  char tmpl[] = "/tmp/pneuma_udp_XXXXXX";
+  return mkdtemp(tmpl);
+}
+
+int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 30000; }
+
+TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(0));
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--duration", "5",
+                           "--summary", dir + "/mpc.json"},
+                          dir + "/mpc.err");
+  usleep(300000);
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--rate", "200",
+                           "--duration", "5", "--summary", dir + "/rig.json"},
+                          dir + "/rig.err");
+  EXPECT_EQ(Wait(rig), 0);
+  EXPECT_EQ(Wait(mpc), 0);
+  const auto r = ReadJson(dir + "/rig.json"), m = ReadJson(dir + "/mpc.json");
+  ASSERT_TRUE(r.is_object() && m.is_object());
+  std::printf("rig: %s\nmpc: %s\n", r.dump().c_str(), m.dump().c_str());
+  const uint64_t ticks = r["ticks"];
+  EXPECT_GE(ticks, 990u);  // 5 s at 200 Hz
+  // The controller answered every STATE, each within the tick (its own
+  // receive-to-send latency). On the driver's side a reply can still miss the
+  // next tick when the OS does not schedule the rig in time (CI runs tests in
+  // parallel on 2 cores): the bound there is loose, 1 %, and no watchdog trip.
+  EXPECT_GE(m["states_answered"].get<uint64_t>(), ticks);
+  EXPECT_EQ(m["late_replies"].get<uint64_t>(), 0u);
+  EXPECT_GE(r["commands_in_time"].get<uint64_t>(), ticks * 99 / 100);
+  EXPECT_LE(r["missed_ticks"].get<uint64_t>(), ticks / 100);
+  EXPECT_EQ(r["watchdog_trips"].get<uint64_t>(), 0u);
+  // Loose: the tracking works over the wire (the strict figures are benchmarks).
+  EXPECT_LT(m["rmse_kPa"][0].get<double>(), 15.0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MpcUdp, RigVentsWhenTheControllerStops) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(1));
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine"}, dir + "/mpc.err");
+  usleep(300000);
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "3",
+                           "--summary", dir + "/rig.json", "--log", dir + "/log"},
+                          dir + "/rig.err");
+  usleep(1200000);
+  kill(mpc, SIGKILL);  // the controller dies mid-run
+  Wait(mpc);
+  EXPECT_EQ(Wait(rig), 0);
+  const auto r = ReadJson(dir + "/rig.json");
+  ASSERT_TRUE(r.is_object());
+  EXPECT_GE(r["watchdog_trips"].get<uint64_t>(), 1u);
+  EXPECT_GT(r["missed_ticks"].get<uint64_t>(), 3u);
+  // Well after the kill (at ~1.2 s) and before the run's own final vent,
+  // every applied command is the safe value.
+  std::ifstream log(dir + "/log/actuator_00.csv");
+  std::string line;
+  std::getline(log, line);  // header t,u,...
+  int checked = 0, safe = 0;
+  while (std::getline(log, line)) {
+    const double t = std::stod(line);
+    if (t < 2.0 || t > 2.8) continue;
+    ++checked;
+    safe += std::stod(line.substr(line.find(',') + 1)) == -1.0;
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_EQ(safe, checked);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MpcUdp, SigtermSendsSafeCommandsAndExitsCleanly) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(2));
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
+                          dir + "/mpc.err");
+  usleep(300000);
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "2"},
+                          dir + "/rig.err");
+  usleep(800000);
+  kill(mpc, SIGTERM);
+  EXPECT_EQ(Wait(mpc), 0) << "SIGTERM is a clean shutdown";
+  Wait(rig);
+  const auto m = ReadJson(dir + "/mpc.json");
+  ASSERT_TRUE(m.is_object());
+  EXPECT_GT(m["states_answered"].get<uint64_t>(), 50u);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
