@@ -34,3 +34,5 @@ set_tests_properties(reports.make_report PROPERTIES LABELS reports TIMEOUT 300)
 add_test(NAME reports.real_compare_run
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reports/real_run_test.sh $<TARGET_FILE:pneuma> ${PROJECT_SOURCE_DIR})
 set_tests_properties(reports.real_compare_run PROPERTIES LABELS reports TIMEOUT 600)
+add_test(NAME runners.experiments COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/experiments_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.experiments PROPERTIES LABELS runners TIMEOUT 600)

@@ -51,9 +51,20 @@ nlohmann::json Line(const std::string& experiment, const std::string& problem, c
                   {"anticipation_ms", lead_ms}};
   j["dt"] = tr.t.size() > 1 ? tr.t[1] - tr.t[0] : 0.0;
   j["N"] = static_cast<int>(tr.t.size());
-  j["u"] = tr.u.size() == 1 ? nlohmann::json(tr.u[0]) : nlohmann::json(tr.u);
-  j["p"] = tr.p_kPa.size() == 1 ? nlohmann::json(tr.p_kPa[0]) : nlohmann::json(tr.p_kPa);
-  j["pdes"] = tr.pdes_kPa.size() == 1 ? nlohmann::json(tr.pdes_kPa[0]) : nlohmann::json(tr.pdes_kPa);
+  // Result-line layout: one value per tick, or one list of channels per tick.
+  auto per_tick = [](const std::vector<std::vector<double>>& ch) {
+    if (ch.size() == 1) return nlohmann::json(ch[0]);
+    nlohmann::json rows = nlohmann::json::array();
+    for (size_t k = 0; !ch.empty() && k < ch[0].size(); ++k) {
+      nlohmann::json row = nlohmann::json::array();
+      for (const auto& c : ch) row.push_back(c[k]);
+      rows.push_back(row);
+    }
+    return rows;
+  };
+  j["u"] = per_tick(tr.u);
+  j["p"] = per_tick(tr.p_kPa);
+  j["pdes"] = per_tick(tr.pdes_kPa);
   j["git_revision"] = GitRevision();
   j["machine"] = MachineInfo();
   j["date"] = UtcNow();

@@ -3,10 +3,15 @@
 // and a controller that disappears makes the rig vent.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -128,6 +133,56 @@ TEST(MpcUdp, SigtermSendsSafeCommandsAndExitsCleanly) {
   const auto m = ReadJson(dir + "/mpc.json");
   ASSERT_TRUE(m.is_object());
   EXPECT_GT(m["states_answered"].get<uint64_t>(), 50u);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(MpcUdp, ControllerSurvivesJunkAndADriverRestart) {
+  const std::string dir = TempDir();
+  const int port = Port(3);
+  const std::string url = "udp://127.0.0.1:" + std::to_string(port);
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
+                          dir + "/mpc.err");
+  usleep(300000);
+  // A first driver run, with junk datagrams sprayed at the controller meanwhile.
+  const pid_t rig1 = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "1.5",
+                            "--summary", dir + "/rig1.json"},
+                           dir + "/rig1.err");
+  const int junk = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<uint16_t>(port));
+  to.sin_addr.s_addr = htonl(0x7F000001);
+  unsigned seed = 99;
+  for (int i = 0; i < 300; ++i) {
+    unsigned char buf[96];
+    for (auto& b : buf) b = static_cast<unsigned char>(rand_r(&seed));
+    if (i % 3 == 0) std::memcpy(buf, "PNM1", 4);  // plausible magic, broken rest
+    sendto(junk, buf, 16 + i % 80, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
+    usleep(3000);
+  }
+  close(junk);
+  EXPECT_EQ(Wait(rig1), 0);
+  // The driver restarts: a new HELLO opens a new run on the same controller.
+  const pid_t rig2 = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "1",
+                            "--summary", dir + "/rig2.json"},
+                           dir + "/rig2.err");
+  EXPECT_EQ(Wait(rig2), 0);
+  kill(mpc, SIGTERM);
+  EXPECT_EQ(Wait(mpc), 0);
+  const auto m = ReadJson(dir + "/mpc.json"), r1 = ReadJson(dir + "/rig1.json"), r2 = ReadJson(dir + "/rig2.json");
+  ASSERT_TRUE(m.is_object() && r1.is_object() && r2.is_object());
+  EXPECT_EQ(m["hellos"].get<uint64_t>(), 2u);
+  EXPECT_GE(m["dropped"].get<uint64_t>(), 250u) << "junk is dropped and counted";
+  for (const auto* r : {&r1, &r2}) {
+    const uint64_t ticks = (*r)["ticks"];
+    EXPECT_GE((*r)["commands_in_time"].get<uint64_t>(), ticks * 99 / 100);
+    EXPECT_EQ((*r)["watchdog_trips"].get<uint64_t>(), 0u);
+  }
+  EXPECT_EQ(m["late_replies"].get<uint64_t>(), 0u);
   std::filesystem::remove_all(dir);
 }
 
