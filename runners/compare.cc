@@ -3,37 +3,16 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <set>
 #include <stdexcept>
-#include <thread>
 
 #include "problems/build_problem.h"
-#include "runners/machine_info.h"
-#include "runners/progress.h"
 #include "runners/result_io.h"
-#include "runners/result_reader.h"
 #include "solvers/registry.h"
 
 namespace pneuma {
-
-void ParseShard(const std::string& text, int& index, int& count) {
-  const auto slash = text.find('/');
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("");
-    size_t a = 0, b = 0;
-    index = std::stoi(text.substr(0, slash), &a);
-    count = std::stoi(text.substr(slash + 1), &b);
-    if (a != slash || b != text.size() - slash - 1) throw std::invalid_argument("");
-  } catch (const std::exception&) {
-    throw std::invalid_argument(fmt::format("--shard: expected I/N with integers, got '{}'", text));
-  }
-  if (count < 1 || index < 0 || index >= count)
-    throw std::invalid_argument(fmt::format("--shard: expected 0 <= I < N, got {}/{}", index, count));
-}
 
 namespace {
 
@@ -57,61 +36,23 @@ nlohmann::json RunEntry(const StudySpec& spec, const StudyEntry& e, const Proble
 }  // namespace
 
 RunSummary RunStudy(const StudySpec& spec, const std::vector<StudyEntry>& entries, const RunOptions& o) {
-  RunSummary summary;
-  // Resume: keys already written are done.
-  ResultFile existing = ReadResultFile(o.out);
-  summary.warnings = existing.warnings;
-  std::set<std::string> done;
-  for (const auto& l : existing.lines)
-    if (l.contains("key") && l["key"].is_string()) done.insert(l["key"].get<std::string>());
-  std::vector<const StudyEntry*> todo;
-  for (const auto& e : entries) {
-    if (e.index % o.shard_count != o.shard_index) continue;
-    ++summary.total;
-    if (done.count(e.key)) ++summary.already;
-    else todo.push_back(&e);
-  }
   // Problems are built once and shared read-only by the workers.
   std::vector<Problem> problems;
   for (const auto& p : spec.problems) problems.push_back(BuildProblem(p.config));
-  const nlohmann::json machine = MachineInfo();
-  const std::string revision = GitRevision(), study_hash = StudyHash(spec);
-  Progress progress(fmt::format("{} shard {}/{}", spec.name, o.shard_index, o.shard_count),
-                    static_cast<int>(todo.size()), o.progress);
-  std::mutex write_mu;
-  std::atomic<size_t> next{0};
-  std::atomic<int> failed{0};
-  auto worker = [&] {
-    for (size_t i = next++; i < todo.size(); i = next++) {
-      const StudyEntry& e = *todo[i];
-      nlohmann::json line = RunEntry(spec, e, problems[e.problem]);
-      line["key"] = e.key;
-      line["repeat"] = e.repeat;
-      line["entry_index"] = e.index;
-      line["study"] = {{"name", spec.name}, {"hash", study_hash}, {"n_entries", entries.size()}};
-      line["problem_label"] = spec.problems[e.problem].label;
-      line["problem_hash"] = spec.problems[e.problem].hash;
-      line["git_revision"] = revision;
-      line["machine"] = machine;
-      line["date"] = UtcNow();
-      line["parallel_jobs"] = o.jobs;
-      if (line.value("status", "error") != "converged") ++failed;
-      {
-        std::lock_guard<std::mutex> lock(write_mu);
-        AppendJsonLine(o.out, line);
-      }
-      progress.Tick();
-    }
-  };
-  const int jobs = std::max(1, std::min<int>(o.jobs, static_cast<int>(todo.size())));
-  std::vector<std::thread> threads;
-  for (int j = 1; j < jobs; ++j) threads.emplace_back(worker);
-  worker();
-  for (auto& t : threads) t.join();
-  progress.Finish();
-  summary.ran = static_cast<int>(todo.size());
-  summary.failed = failed;
-  return summary;
+  std::vector<KeyedEntry> keyed;
+  for (const auto& e : entries) keyed.push_back({e.index, e.key});
+  const nlohmann::json common = {
+      {"study", {{"name", spec.name}, {"hash", StudyHash(spec)}, {"n_entries", entries.size()}}}};
+  return RunKeyedEntries(spec.name, keyed, o,
+                         [&](size_t i) {
+                           const StudyEntry& e = entries[i];
+                           nlohmann::json line = RunEntry(spec, e, problems[e.problem]);
+                           line["repeat"] = e.repeat;
+                           line["problem_label"] = spec.problems[e.problem].label;
+                           line["problem_hash"] = spec.problems[e.problem].hash;
+                           return line;
+                         },
+                         common);
 }
 
 RankRule RankRule::Parse(const std::string& text) {

@@ -5,27 +5,10 @@
 #include <string>
 #include <vector>
 
+#include "runners/entry_runner.h"
 #include "runners/study.h"
 
 namespace pneuma {
-
-struct RunOptions {
-  std::string out = "results.jsonl";  ///< appended; entries already in it are skipped
-  int jobs = 1;                       ///< parallel entries (threads)
-  int shard_index = 0, shard_count = 1;
-  bool progress = true;
-};
-
-struct RunSummary {
-  int total = 0;       ///< entries of this shard
-  int already = 0;     ///< found in the output file and skipped
-  int ran = 0;
-  int failed = 0;      ///< ran but did not converge, or could not start
-  std::vector<std::string> warnings;
-};
-
-/// Parses "I/N" (0 <= I < N). Throws with a clear message.
-void ParseShard(const std::string& text, int& index, int& count);
 
 RunSummary RunStudy(const StudySpec& spec, const std::vector<StudyEntry>& entries, const RunOptions& options);
 

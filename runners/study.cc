@@ -64,10 +64,11 @@ StudySpec LoadStudyFile(const std::string& path) {
   StudySpec spec;
   spec.origin = path;
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  static const std::set<std::string> kKeys = {"name", "problems", "solvers", "repeat", "rule", "settings", "sweep"};
+  static const std::set<std::string> kKeys = {"name",     "problems", "solvers", "repeat",     "rule",
+                                              "settings", "sweep",    "modes",   "closed_loop"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
-    if (!kKeys.count(key)) Fail(path, key, "unknown key; valid: name, problems, solvers, repeat, rule, settings, sweep");
+    if (!kKeys.count(key)) Fail(path, key, "unknown key; valid: name, problems, solvers, repeat, rule, settings, sweep, modes, closed_loop");
   }
   try {
     if (root["name"]) spec.name = root["name"].as<std::string>();

@@ -36,3 +36,5 @@ add_test(NAME reports.real_compare_run
 set_tests_properties(reports.real_compare_run PROPERTIES LABELS reports TIMEOUT 600)
 add_test(NAME runners.experiments COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/experiments_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.experiments PROPERTIES LABELS runners TIMEOUT 600)
+add_test(NAME runners.sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/sweep_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.sweep PROPERTIES LABELS runners TIMEOUT 600)

@@ -8,6 +8,7 @@ void AddProblemsCommand(CLI::App& app);
 void AddSolversCommand(CLI::App& app);
 void AddSolveCommand(CLI::App& app);
 void AddCompareCommand(CLI::App& app);
+void AddSweepCommand(CLI::App& app);
 void AddMergeCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddRigCommand(CLI::App& app);

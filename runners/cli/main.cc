@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   pneuma::cli::AddSolversCommand(app);
   pneuma::cli::AddSolveCommand(app);
   pneuma::cli::AddCompareCommand(app);
+  pneuma::cli::AddSweepCommand(app);
   pneuma::cli::AddMergeCommand(app);
   pneuma::cli::AddReportCommand(app);
   pneuma::cli::AddRigCommand(app);

@@ -108,6 +108,8 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
     plant.Apply(u.data());
   }
   m.rmse_kPa = count ? std::sqrt(sq / count) : 0;
+  // Fraction of the valve's hardware range [-5, 5] V the commands spanned.
+  for (int a = 0; a < n; ++a) m.valve_range_fraction += std::max(0.0, u_hi[a] - u_lo[a]) / 10.0 / n;
   m.compute_ms_p50 = Percentile(compute_ms, 0.5);
   m.compute_ms_p99 = Percentile(compute_ms, 0.99);
   m.compute_ms_max = compute_ms.empty() ? 0 : *std::max_element(compute_ms.begin(), compute_ms.end());

@@ -27,7 +27,7 @@ struct ClosedLoopOptions {
 struct ClosedLoopMetrics {
   double rmse_kPa = 0, max_error_kPa = 0;     ///< over all actuators, after settle_s
   double command_total_variation = 0;         ///< sum |u_k - u_{k-1}| / n_act [V]
-  double valve_range_fraction = 0;            ///< (max u - min u) / (u_max - u_min), mean over actuators
+  double valve_range_fraction = 0;            ///< (max u - min u) / 10 V (the valve's [-5, 5] V), mean over actuators
   double compute_ms_p50 = 0, compute_ms_p99 = 0, compute_ms_max = 0;
   int deadline_misses = 0;                    ///< plans longer than one tick
   int safe_replies = 0;

@@ -1,0 +1,40 @@
+#pragma once
+// Runs keyed entries of a study: resumable (keys already in the output file
+// are skipped), sharded (entry index mod N), parallel (threads), with
+// progress; each finished line is appended whole and flushed.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace pneuma {
+
+struct RunOptions {
+  std::string out = "results.jsonl";  ///< appended; entries already in it are skipped
+  int jobs = 1;                       ///< parallel entries (threads)
+  int shard_index = 0, shard_count = 1;
+  bool progress = true;
+};
+
+struct RunSummary {
+  int total = 0;       ///< entries of this shard
+  int already = 0;     ///< found in the output file and skipped
+  int ran = 0;
+  int failed = 0;      ///< ran but did not converge, or could not start
+  std::vector<std::string> warnings;
+};
+
+struct KeyedEntry {
+  int index = 0;     ///< position in the study's fixed order (shards take index mod N)
+  std::string key;   ///< stable identity across runs
+};
+
+/// run(i) produces the line of entries[i]; `common` fields and key,
+/// entry_index, git_revision, machine, date are added to it.
+RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntry>& entries, const RunOptions& o,
+                           const std::function<nlohmann::json(size_t)>& run, const nlohmann::json& common);
+
+/// Parses "I/N" (0 <= I < N). Throws with a clear message.
+void ParseShard(const std::string& text, int& index, int& count);
+
+}  // namespace pneuma
