@@ -12,6 +12,8 @@ void AddSweepCommand(CLI::App& app);
 void AddMergeCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddRigCommand(CLI::App& app);
+void AddExciteCommand(CLI::App& app);
+void AddSysidCommand(CLI::App& app);
 void AddMpcCommand(CLI::App& app);
 void AddExperimentCommand(CLI::App& app);
 

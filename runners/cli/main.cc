@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   pneuma::cli::AddMergeCommand(app);
   pneuma::cli::AddReportCommand(app);
   pneuma::cli::AddRigCommand(app);
+  pneuma::cli::AddExciteCommand(app);
+  pneuma::cli::AddSysidCommand(app);
   pneuma::cli::AddMpcCommand(app);
   pneuma::cli::AddExperimentCommand(app);
   try {

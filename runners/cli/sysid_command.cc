@@ -1,0 +1,86 @@
+// `pneuma sysid LOG.csv... --model thinplate|parametric [--holdout 0.3] --out params.yaml [--report DIR]`
+// Fits the thin-plate port areas / Gompertz shapes or the parametric model to
+// identification logs (runners/sysid/sysid_run.h), validates on the held-out
+// tails and writes a file a problem can load (runners/sysid/params_output.h).
+#include <fmt/core.h>
+
+#include <iostream>
+#include <memory>
+
+#include "runners/cli/commands.h"
+#include "runners/sysid/sysid_run.h"
+
+namespace pneuma::cli {
+
+void AddSysidCommand(CLI::App& app) {
+  struct Opts {
+    sysid::SysidOptions run;
+    std::string model;
+    bool quiet = false;
+    bool no_refine = false;
+    bool no_script = false;
+    std::string input_delay = "0";
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand(
+      "sysid", "Fit the thin-plate valve or the parametric model to identification logs (t,u,p,v,v_dot,p_c,p_r CSV)");
+  cmd->add_option("logs", o->run.logs,
+                  "Log files; prefix steps:, sweep: or random: to name the experiment instead of classifying it")
+      ->required();
+  cmd->add_option("--model", o->model, "thinplate (port areas + Gompertz shapes) or parametric (c2..c9, cg)")
+      ->required()
+      ->check(CLI::IsMember({"thinplate", "parametric"}));
+  cmd->add_option("--holdout", o->run.holdout, "Held-out tail fraction of every log, for validation")
+      ->check(CLI::Range(0.0, 0.9))
+      ->capture_default_str();
+  cmd->add_option("--out", o->run.out,
+                  "Output: parametric -> a params file for model.params_file; thinplate -> a problem file")
+      ->required();
+  cmd->add_option("--report", o->run.report_dir, "Write report data, PNG figures, index.html and report.md here");
+  cmd->add_option("--horizon", o->run.horizon_s, "Open-loop prediction horizon of the fit and the validation [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--validation-stride", o->run.validation_stride, "Rows between validation window starts")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--a-leak", o->run.thinplate.a_leak, "thinplate: closed-port area, held [m^2]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--a-seal", o->run.thinplate.a_seal, "thinplate: seal leak area [m^2] (held unless --fit-seal)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--fit-seal", o->run.thinplate.fit_seal, "thinplate: fit the seal leak area too");
+  cmd->add_option("--dead-volume", o->run.thinplate.dead_volume,
+                  "thinplate: dead volume added to the logged v [m^3] (fitted only when the piston moves)")
+      ->capture_default_str();
+  cmd->add_option("--input-delay", o->input_delay,
+                  "Command delay of the model in samples (an integer >= 0), or auto: the best of 0..3 by a quick fit")
+      ->capture_default_str();
+  cmd->add_flag("--no-refine", o->no_refine, "Skip the final joint refinement on the multi-step error");
+  cmd->add_flag("--no-figures", o->no_script, "With --report: write the data files only, not the figures");
+  cmd->add_flag("--quiet", o->quiet, "Print only the output path");
+  cmd->callback([o] {
+    o->run.model = sysid::ParseSysidModel(o->model);
+    if (o->input_delay == "auto") {
+      o->run.auto_input_delay = true;
+    } else {
+      std::size_t used = 0;
+      int d = -1;
+      try {
+        d = std::stoi(o->input_delay, &used);
+      } catch (const std::exception&) {
+      }
+      if (d < 0 || used != o->input_delay.size())
+        throw CLI::ValidationError("--input-delay", "expected an integer >= 0 or auto, got '" + o->input_delay + "'");
+      o->run.input_delay_ticks = d;
+    }
+    o->run.thinplate.refine = o->run.parametric.refine = !o->no_refine;
+    o->run.run_report_script = !o->no_script;
+    const sysid::SysidOutcome out = sysid::RunSysid(o->run);
+    if (!o->quiet) std::cout << sysid::FormatSysidSummary(out);
+    std::cout << fmt::format("sysid: wrote {}\n", o->run.out);
+    if (!out.report_index.empty()) std::cout << fmt::format("sysid: report {}\n", out.report_index);
+  });
+}
+
+}  // namespace pneuma::cli

@@ -1,0 +1,310 @@
+#include "runners/sysid/sysid_run.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <stdexcept>
+
+#include "runners/sysid/params_output.h"
+
+namespace pneuma::sysid {
+namespace {
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+std::string StageLines(const FitStage& st, bool log_areas) {
+  std::string s = fmt::format("{}: {} residuals, RMS {:.4g} {} (start {:.4g}), {} iterations, {}\n", st.name,
+                              st.residuals, st.rms_kpa, st.residual_unit, st.initial_rms, st.iterations, st.status);
+  for (Eigen::Index i = 0; i < st.values.size(); ++i) {
+    const std::string& name = st.names[static_cast<std::size_t>(i)];
+    const bool bound = static_cast<std::size_t>(i) < st.at_bound.size() && st.at_bound[static_cast<std::size_t>(i)];
+    if (log_areas && name.rfind("ln ", 0) == 0) {
+      s += fmt::format("    {:<10} = {:.6g} m^2  (+- {:.3g} %){}\n", name.substr(3), std::exp(st.values[i]),
+                       100.0 * st.std_error[i], bound ? "  [at a bound]" : "");
+    } else {
+      s += fmt::format("    {:<10} = {:.6g}  (+- {:.3g}){}\n", name, st.values[i], st.std_error[i],
+                       bound ? "  [at a bound]" : "");
+    }
+  }
+  return s;
+}
+
+std::string ErrorsLine(const PredictionErrors& e) {
+  return fmt::format("one-step RMSE {:.3f} kPa ({} steps), {:.0f} ms open-loop RMSE {:.3f} kPa ({} windows; at the "
+                     "horizon end {:.3f} kPa, max |error| {:.2f} kPa)",
+                     e.one_step_rmse_kpa, e.one_step_count, e.horizon_s * 1e3, e.open_loop_rmse_kpa, e.windows,
+                     e.end_rmse_kpa, e.open_loop_max_abs_kpa);
+}
+
+}  // namespace
+
+const char* SysidModelName(SysidModel model) {
+  return model == SysidModel::kThinPlate ? "thinplate" : "parametric";
+}
+
+SysidModel ParseSysidModel(const std::string& name) {
+  if (name == "thinplate") return SysidModel::kThinPlate;
+  if (name == "parametric") return SysidModel::kParametric;
+  throw std::invalid_argument(fmt::format("unknown model '{}': expected thinplate or parametric", name));
+}
+
+std::pair<std::optional<ExcitationKind>, std::string> ParseLogArgument(const std::string& arg) {
+  const std::size_t colon = arg.find(':');
+  if (colon != std::string::npos && colon > 0) {
+    const std::string prefix = arg.substr(0, colon);
+    if (prefix == "steps" || prefix == "sweep" || prefix == "random") {
+      std::error_code ec;
+      if (!std::filesystem::exists(arg, ec)) return {ParseExcitationKind(prefix), arg.substr(colon + 1)};
+    }
+  }
+  return {std::nullopt, arg};
+}
+
+SysidOutcome RunSysid(const SysidOptions& o) {
+  if (o.logs.empty()) throw std::invalid_argument("sysid: no log files given");
+  if (!(o.horizon_s > 0)) throw std::invalid_argument("sysid: --horizon must be > 0 s");
+  SysidOutcome out;
+  out.model = o.model;
+  std::vector<SysidLog> logs;
+  std::vector<std::optional<ExcitationKind>> kinds;
+  for (const std::string& arg : o.logs) {
+    auto [kind, path] = ParseLogArgument(arg);
+    logs.push_back(ReadLogCsv(path));
+    kinds.push_back(kind);
+  }
+  if (o.input_delay_ticks < 0 || o.max_auto_delay < 0) throw std::invalid_argument("sysid: --input-delay must be >= 0");
+
+  // One fit with the command delayed by `delay` samples.
+  struct Fitted {
+    std::vector<FitLog> logs;
+    std::optional<ThinPlateFit> thinplate;
+    std::optional<ParametricFit> parametric;
+    StepPredictor predictor;
+  };
+  const auto fit_with = [&](int delay, bool refine) {
+    Fitted f;
+    std::vector<SysidLog> delayed;
+    for (const SysidLog& L : logs) delayed.push_back(DelayCommand(L, delay));
+    f.logs = PrepareFitLogs(std::move(delayed), kinds, o.holdout);
+    // The parametric static stage uses the sweeps whole (see fit_parametric.h): nothing of them is held out.
+    if (o.model == SysidModel::kParametric)
+      for (FitLog& L : f.logs)
+        if (L.kind == ExcitationKind::kSweep) L.train_end = L.size();
+    if (o.model == SysidModel::kThinPlate) {
+      ThinPlateFitSettings s = o.thinplate;
+      s.horizon_s = o.horizon_s;
+      s.refine = refine;
+      f.thinplate = FitThinPlate(f.logs, s);
+      f.predictor = ThinPlatePredictor(f.thinplate->params, f.thinplate->dead_volume);
+    } else {
+      ParametricFitSettings s = o.parametric;
+      s.horizon_s = o.horizon_s;
+      s.refine = refine;
+      f.parametric = FitParametric(f.logs, s);
+      f.predictor = ParametricPredictor(f.parametric->params);
+    }
+    return f;
+  };
+  int delay = o.input_delay_ticks;
+  if (o.auto_input_delay) {
+    double best = HUGE_VAL;
+    for (int d = 0; d <= o.max_auto_delay; ++d) {
+      const Fitted f = fit_with(d, false);
+      PredictionErrors e;
+      for (const FitLog& L : f.logs) {
+        if (o.model == SysidModel::kParametric && L.kind != ExcitationKind::kRandom) continue;
+        const int H = HorizonSteps(L.log, o.horizon_s);
+        e.Merge(EvaluatePredictions(f.predictor, L.log, 0, L.train_end, o.horizon_s, std::max(1, H / 2)));
+      }
+      out.delay_scores.emplace_back(d, e.open_loop_rmse_kpa);
+      if (e.open_loop_rmse_kpa < best) {
+        best = e.open_loop_rmse_kpa;
+        delay = d;
+      }
+    }
+  }
+  out.input_delay_ticks = delay;
+  Fitted chosen = fit_with(delay, o.model == SysidModel::kThinPlate ? o.thinplate.refine : o.parametric.refine);
+  out.logs = std::move(chosen.logs);
+  out.thinplate = std::move(chosen.thinplate);
+  out.parametric = std::move(chosen.parametric);
+  StepPredictor fitted = chosen.predictor, defaults;
+  if (o.model == SysidModel::kThinPlate) {
+    ThinPlateParams d = out.thinplate->params;
+    d.valve = ValveParams{};
+    d.a_seal = o.thinplate.a_seal;
+    defaults = ThinPlatePredictor(d, o.thinplate.dead_volume);
+  } else {
+    defaults = ParametricPredictor(ParametricParams{});
+  }
+
+  // ---- validation ----
+  bool any_heldout = false;
+  for (const FitLog& f : out.logs) any_heldout = any_heldout || f.has_holdout();
+  out.headline_on_training = !any_heldout;
+  out.headline.horizon_s = out.headline_default.horizon_s = o.horizon_s;
+  for (const FitLog& f : out.logs) {
+    LogValidation v;
+    v.source = f.log.source;
+    v.kind = f.kind;
+    v.rows = f.size();
+    v.train_rows = f.train_end;
+    v.train = EvaluatePredictions(fitted, f.log, 0, f.train_end, o.horizon_s, o.validation_stride);
+    if (f.has_holdout()) {
+      v.heldout = EvaluatePredictions(fitted, f.log, f.train_end, f.size(), o.horizon_s, o.validation_stride);
+      v.heldout_default = EvaluatePredictions(defaults, f.log, f.train_end, f.size(), o.horizon_s, o.validation_stride);
+    }
+    v.in_headline = o.model == SysidModel::kThinPlate || f.kind == ExcitationKind::kRandom;
+    if (v.in_headline) {
+      if (any_heldout) {
+        out.headline.Merge(v.heldout);
+        out.headline_default.Merge(v.heldout_default);
+      } else {
+        v.train_default = EvaluatePredictions(defaults, f.log, 0, f.train_end, o.horizon_s, o.validation_stride);
+        out.headline.Merge(v.train);
+        out.headline_default.Merge(v.train_default);
+      }
+      out.headline_logs += (out.headline_logs.empty() ? "" : ", ") + f.log.source;
+    }
+    out.validation.push_back(std::move(v));
+  }
+
+  // ---- the params file ----
+  std::vector<std::string> comments;
+  std::string sources;
+  for (const FitLog& f : out.logs) sources += fmt::format("{}{} ({})", sources.empty() ? "" : ", ", f.log.source, ExcitationKindName(f.kind));
+  std::string delay_note;
+  if (delay > 0 || o.auto_input_delay) {
+    std::string scores;
+    for (const auto& [d, e] : out.delay_scores) scores += fmt::format("{}{}: {:.3f} kPa", scores.empty() ? "" : ", ", d, e);
+    delay_note = fmt::format(
+        "Fitted with the command delayed by {} sample(s) ({:.4g} ms): the plant answers a command that late (valve, "
+        "tube, sensor lags); this model has no delay term, so a planner using it should know{}.",
+        delay, delay * (out.logs.empty() ? 0.0 : out.logs.front().log.MedianInterval()) * 1e3,
+        scores.empty() ? "" : " (auto: training " + std::to_string(static_cast<int>(o.horizon_s * 1e3)) +
+                                  " ms open-loop RMSE per delay " + scores + ")");
+  }
+  const std::string rmse = fmt::format(
+      "{} {:.0f} ms open-loop RMSE {:.3f} kPa, one-step {:.3f} kPa (defaults: {:.3f} / {:.3f} kPa) on {}",
+      out.headline_on_training ? "training-data (no holdout)" : "held-out", o.horizon_s * 1e3,
+      out.headline.open_loop_rmse_kpa, out.headline.one_step_rmse_kpa, out.headline_default.open_loop_rmse_kpa,
+      out.headline_default.one_step_rmse_kpa, out.headline_logs);
+  double pc = 0, pr = 0;
+  std::vector<double> all_pc, all_pr;
+  for (const FitLog& f : out.logs) {
+    all_pc.push_back(Mean(f.log.p_c));
+    all_pr.push_back(Mean(f.log.p_r));
+  }
+  pc = Mean(all_pc);
+  pr = Mean(all_pr);
+  if (o.model == SysidModel::kParametric) {
+    const ParametricFit& p = *out.parametric;
+    double v_cm3 = 0;
+    std::vector<double> vols;
+    for (const FitLog& f : out.logs) vols.push_back(Mean(f.log.v));
+    v_cm3 = Mean(vols) * 1e6;
+    comments.push_back("Parametric pressure model constants (pneumatics.md section 5), fitted by");
+    comments.push_back(fmt::format("`pneuma sysid --model parametric` from {}.", sources));
+    comments.push_back(fmt::format("Load: model: {{kind: parametric, params_file: THIS_FILE, volume_cm3: {:.4g}}}", v_cm3));
+    comments.push_back(fmt::format("(mean logged volume {:.4g} cm^3; volumes enter the model in cm^3).", v_cm3));
+    comments.push_back(rmse + ".");
+    if (!delay_note.empty()) comments.push_back(delay_note);
+    std::string sig = "1-sigma (nominal, from J^T J at the optimum):";
+    const FitStage& u = p.final_uncertainty;
+    for (Eigen::Index i = 0; i < u.values.size(); ++i)
+      sig += fmt::format(" {} +- {:.3g}", u.names[static_cast<std::size_t>(i)], u.std_error[i]);
+    comments.push_back(sig);
+    for (const auto& n : p.notes) comments.push_back(n);
+    out.params_text = ParametricParamsYaml(p.params, comments);
+  } else {
+    const ThinPlateFit& t = *out.thinplate;
+    const double vol_cm3 = (t.logged_volume + t.dead_volume) * 1e6;
+    comments.push_back("Thin-plate valve model (pneumatics.md sections 2-4), fitted by `pneuma sysid --model thinplate`");
+    comments.push_back(fmt::format("from {}.", sources));
+    comments.push_back("A problem file (based on chamber-thinplate): plan with it directly, or copy its model: block.");
+    comments.push_back(fmt::format("volume_cm3 = logged volume {:.6g} cm^3 + dead volume {:.6g} cm^3 ({}).",
+                                   t.logged_volume * 1e6, t.dead_volume * 1e6,
+                                   t.dead_volume_fitted ? "fitted" : "held: not identifiable from these logs"));
+    comments.push_back(fmt::format("supply: the mean logged p_c and p_r."));
+    comments.push_back(rmse + ".");
+    if (!delay_note.empty()) comments.push_back(delay_note);
+    const FitStage& last = t.stages.back();
+    std::string sig = "1-sigma (nominal, from J^T J, " + last.name + "):";
+    for (Eigen::Index i = 0; i < last.values.size(); ++i) {
+      const std::string& n = last.names[static_cast<std::size_t>(i)];
+      if (n.rfind("ln ", 0) == 0)
+        sig += fmt::format(" {} +- {:.3g} %", n.substr(3), 100.0 * last.std_error[i]);
+      else
+        sig += fmt::format(" {} +- {:.3g}", n, last.std_error[i]);
+    }
+    comments.push_back(sig);
+    for (const auto& n : t.notes) comments.push_back(n);
+    out.params_text = ThinPlateProblemYaml(t.params, vol_cm3, pc * 1e-3, pr * 1e-3, comments);
+  }
+  if (!o.out.empty()) WriteTextFile(o.out, out.params_text);
+  if (!o.report_dir.empty()) {
+    WriteSysidReportData(out, o, o.report_dir);
+    if (o.run_report_script) out.report_index = RunSysidReportScript(o.report_dir);
+  }
+  return out;
+}
+
+std::string FormatSysidSummary(const SysidOutcome& out) {
+  std::string s = fmt::format("sysid --model {}: {} log(s)\n", SysidModelName(out.model), out.logs.size());
+  for (const FitLog& f : out.logs)
+    s += fmt::format("  {}: {} rows, {} ({}), {} training rows, {} held out\n", f.log.source, f.size(),
+                     ExcitationKindName(f.kind), f.kind_given ? "given" : "classified", f.train_end,
+                     f.size() - f.train_end);
+  if (out.input_delay_ticks > 0 || !out.delay_scores.empty()) {
+    s += fmt::format("input delay: {} sample(s)", out.input_delay_ticks);
+    for (const auto& [d, e] : out.delay_scores) s += fmt::format("{} {}: {:.3f} kPa", d == 0 ? " (auto, training open-loop RMSE per delay:" : ",", d, e);
+    s += out.delay_scores.empty() ? "\n" : ")\n";
+  }
+  if (out.thinplate) {
+    const ThinPlateFit& t = *out.thinplate;
+    s += fmt::format("port areas per level (stage A, {} levels):\n", t.areas.size());
+    s += "    u [V]      a_c [m^2]  (+-%)      a_out [m^2] (+-%)   holds  RMS [kPa]\n";
+    for (const AreaEstimate& a : t.areas) {
+      const auto pct = [](double ls) { return ls > 10 ? std::string("   n/d") : fmt::format("{:6.2f}", 100.0 * ls); };
+      s += fmt::format("  {:+7.3f}   {:10.4e} {}    {:10.4e} {}   {:5d}  {:8.3f}\n", a.u, a.a_c, pct(a.log_std_c),
+                       a.a_out, pct(a.log_std_out), a.holds, a.rms_kpa);
+    }
+    for (const FitStage& st : t.stages) s += StageLines(st, true);
+    s += fmt::format("fitted valve: a_max {:.6g} m^2, k {:.6g} 1/V, u0 {:.6g} V (b = {}, a_leak = {:.3g} m^2 held), "
+                     "a_seal {:.4g} m^2; effective volume {:.6g} cm^3 (dead volume {:.4g} cm^3, {})\n",
+                     t.params.valve.a_max, t.params.valve.k, t.params.valve.u0, t.params.valve.b,
+                     t.params.valve.a_leak, t.params.a_seal, (t.logged_volume + t.dead_volume) * 1e6,
+                     t.dead_volume * 1e6, t.dead_volume_fitted ? "fitted" : "held");
+    for (const auto& n : t.notes) s += "note: " + n + "\n";
+  }
+  if (out.parametric) {
+    const ParametricFit& p = *out.parametric;
+    for (const FitStage& st : p.stages) s += StageLines(st, false);
+    s += StageLines(p.final_uncertainty, false);
+    const ParametricParams& c = p.params;
+    s += fmt::format("fitted constants: c2 {:.6g}, c3 {:.6g}, c4 {:.6g}, c5 {:.6g}, c6 {:.6g}, c7 {:.6g}, c8 {:.6g}, "
+                     "c9 {:.6g}, cg {:.6g}\n",
+                     c.c2, c.c3, c.c4, c.c5, c.c6, c.c7, c.c8, c.c9, c.cg);
+    for (const auto& n : p.notes) s += "note: " + n + "\n";
+  }
+  s += "validation (fitted model):\n";
+  for (const LogValidation& v : out.validation) {
+    s += fmt::format("  {} training: {}\n", v.source, ErrorsLine(v.train));
+    if (v.heldout.one_step_count > 0) {
+      s += fmt::format("  {} held out: {}\n", v.source, ErrorsLine(v.heldout));
+      s += fmt::format("  {} held out, default constants: {}\n", v.source, ErrorsLine(v.heldout_default));
+    }
+  }
+  s += fmt::format("{} ({}): fitted {}\n", out.headline_on_training ? "training data (no holdout)" : "held-out data",
+                   out.headline_logs, ErrorsLine(out.headline));
+  s += fmt::format("{} ({}): defaults {}\n", out.headline_on_training ? "training data (no holdout)" : "held-out data",
+                   out.headline_logs, ErrorsLine(out.headline_default));
+  return s;
+}
+
+}  // namespace pneuma::sysid
