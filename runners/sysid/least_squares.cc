@@ -16,29 +16,12 @@
 #include <coin/IpTNLP.hpp>
 #pragma GCC diagnostic pop
 
+#include "solvers/ipopt/status_map.h"
+
 namespace pneuma::sysid {
 namespace {
 
 constexpr double kIpoptInf = 1e19;
-
-const char* StatusName(Ipopt::ApplicationReturnStatus s) {
-  switch (s) {
-    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
-    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
-    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
-    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
-    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
-    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
-    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
-    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
-    case Ipopt::Restoration_Failed: return "Restoration_Failed";
-    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
-    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
-    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
-    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
-    default: return "Ipopt_Failure";
-  }
-}
 
 /// min 0.5/m ||r(scale .* x)||^2 over x, bounds divided by scale.
 class LeastSquaresTnlp final : public Ipopt::TNLP {
@@ -206,7 +189,7 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const Eigen::
   } catch (const std::exception&) {
     status = Ipopt::NonIpopt_Exception_Thrown;
   }
-  res.status = StatusName(status);
+  res.status = ipopt::IpoptStatusName(status);  // the solvers' one table of Ipopt names
   res.converged = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
   if (auto stats = app->Statistics(); Ipopt::IsValid(stats)) res.iterations = stats->IterationCount();
 
