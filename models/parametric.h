@@ -69,14 +69,15 @@ T ParametricExactStep(const ParametricParams& c, const T& p, const T& u, const A
   const T r = RelaxationRate(c, u);
   const T lam = (r - c.c5 * vdot_cm3) / tau;
   const T x = lam * dt;
+  const T decay = exp(-x);  // once: exp dominates the step's cost
   // (1 - e^-x)/lam, with its series where x is too small for the quotient.
   T gain;
   if (std::abs(Value(x)) > 1e-5) {
-    gain = (1.0 - exp(-x)) / lam;
+    gain = (1.0 - decay) / lam;
   } else {
     gain = dt * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)));
   }
-  return p * exp(-x) + SteadyPressure(c, u, p_c, p_r) * r / tau * gain;
+  return p * decay + SteadyPressure(c, u, p_c, p_r) * r / tau * gain;
 }
 
 }  // namespace pneuma

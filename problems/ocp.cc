@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -52,14 +53,16 @@ void Problem::Resample() {
   SetStartTime(t0);
 }
 
-void Problem::SetStartTime(double start) {
+void Problem::SetStartTime(double start) { SetStartTime(start, nullptr); }
+
+void Problem::SetStartTime(double start, const ActuatorInputs* held) {
   t0 = start;
   const int ne = n_exo(), nr = n_ref();
   if (separable()) {
     // Gather the blocks' samples into the stacked arrays (same node-major order).
     int eo = 0, ro = 0;
     for (Problem& b : blocks) {
-      b.SetStartTime(start);
+      b.SetStartTime(start, held ? held + eo : nullptr);
       const int bne = b.n_exo(), bnr = b.n_ref();
       for (int k = 0; k <= N; ++k) {
         for (int a = 0; a < bne; ++a) exo[static_cast<size_t>(k) * ne + eo + a] = b.exo[static_cast<size_t>(k) * bne + a];
@@ -72,7 +75,9 @@ void Problem::SetStartTime(double start) {
   }
   for (int k = 0; k <= N; ++k) {
     const double t = t0 + k * dt;
-    if (ne > 0 && exogenous) exogenous->At(t, exo.data() + static_cast<size_t>(k) * ne);
+    ActuatorInputs* node_exo = exo.data() + static_cast<size_t>(k) * ne;
+    if (ne > 0 && held) std::copy(held, held + ne, node_exo);
+    else if (ne > 0 && exogenous) exogenous->At(t, node_exo);
     for (int j = 0; j < nr; ++j) ref[static_cast<size_t>(k) * nr + j] = references[j]->At(t);
   }
 }

@@ -63,6 +63,9 @@ struct Problem {
   /// Moves the horizon to start at t0 and re-samples references and inputs
   /// (and those of every block). Allocation-free once sized.
   void SetStartTime(double t0);
+  /// Same, with the inputs held at `held` (n_exo() entries) instead of sampled:
+  /// SetStartTime + HoldInputs in one pass (the MPC planner's per-tick update).
+  void SetStartTime(double t0, const ActuatorInputs* held);
   /// Sets x0, and each block's slice of it. Allocation-free.
   void SetInitialState(ConstVec x);
   /// Holds measured inputs over the whole horizon: inputs[a] for actuator a

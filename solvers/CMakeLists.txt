@@ -1,8 +1,8 @@
 # pneuma_solvers: the solver interface, its registry and every backend.
 file(GLOB ipopt_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ipopt/*.cc)
 add_library(pneuma_solvers
-  result.cc solver.cc block_pool.cc registry.cc policy.cc
-  ddp/box_qp.cc ddp/augmented_lagrangian.cc ddp/ddp_core.cc ddp/ddp_solver.cc
+  result.cc gains.cc solver.cc block_pool.cc registry.cc policy.cc
+  ddp/augmented_lagrangian.cc ddp/ddp_core.cc ddp/ddp_solver.cc
   alddp/alddp.cc
   ${ipopt_sources})
 add_library(pneuma::solvers ALIAS pneuma_solvers)

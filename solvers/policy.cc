@@ -8,9 +8,20 @@ namespace pneuma {
 void Policy::Resize(int max_n, int nx, int nu) {
   nx_ = nx;
   nu_ = nu;
-  u_.assign(max_n, Eigen::VectorXd::Zero(nu));
-  x_.assign(max_n + 1, Eigen::VectorXd::Zero(nx));
-  K_.assign(max_n, Eigen::MatrixXd::Zero(nu, nx));
+  K_.ResizeDense(max_n, nu, nx);
+  ResizeBuffers(max_n);
+}
+
+void Policy::Resize(int max_n, const Problem& p) {
+  nx_ = p.nx();
+  nu_ = p.nu();
+  K_.Resize(max_n, p);
+  ResizeBuffers(max_n);
+}
+
+void Policy::ResizeBuffers(int max_n) {
+  u_.assign(max_n, Eigen::VectorXd::Zero(nu_));
+  x_.assign(max_n + 1, Eigen::VectorXd::Zero(nx_));
   N_ = 0;
 }
 
@@ -22,10 +33,17 @@ void Policy::Assign(const SolveResult& r, int N, double t0, double dt, uint64_t 
   for (int k = 0; k < N_; ++k) {
     u_[k] = r.traj.us[k];
     x_[k] = r.traj.xs[k];
-    if (r.has_gains) K_[k] = r.K[k];
-    else K_[k].setZero();
   }
   x_[N_] = r.traj.xs[N_];
+  if (!r.has_gains) {
+    K_.SetZero(N_);
+  } else if (K_.SamePattern(r.K)) {
+    K_.CopyStages(r.K, N_);
+  } else {  // e.g. dense gains of a stacked solve into a block policy: keep the pattern's entries
+    for (int k = 0; k < N_; ++k)
+      for (int i = 0; i < nu_; ++i)
+        for (int j = 0; j < K_.cols(i); ++j) K_.Row(k, i)[j] = r.K.At(k, i, K_.col0(i) + j);
+  }
 }
 
 bool Policy::Action(double t, const double* x, double feedback_scale, double* u) const {
@@ -40,9 +58,11 @@ bool Policy::Action(double t, const double* x, double feedback_scale, double* u)
   for (int i = 0; i < nu_; ++i) {
     double v = u_[k][i];
     if (x && feedback_scale != 0.0) {
-      for (int j = 0; j < nx_; ++j) {
-        const double nominal = (1.0 - frac) * x_[k][j] + frac * x_[k + 1][j];
-        v += feedback_scale * K_[k](i, j) * (x[j] - nominal);
+      const auto K = K_.Row(k, i);
+      for (int j = 0; j < K_.cols(i); ++j) {
+        const int c = K_.col0(i) + j;
+        const double nominal = (1.0 - frac) * x_[k][c] + frac * x_[k + 1][c];
+        v += feedback_scale * K[j] * (x[c] - nominal);
       }
     }
     u[i] = v;

@@ -11,8 +11,12 @@ namespace pneuma {
 
 class Policy {
  public:
-  /// Sizes every buffer for horizons up to max_n.
+  /// Sizes every buffer for horizons up to max_n, with dense gains.
   void Resize(int max_n, int nx, int nu);
+  /// Same, shaped for p: on a separable problem the gains are block-diagonal,
+  /// so only each input's own block of states is stored and applied (a 40-block
+  /// hand keeps 2 of its 80 columns per input).
+  void Resize(int max_n, const Problem& p);
   /// Copies a solve: controls, nominal states and gains (zero when the
   /// backend has none) for the horizon starting at t0 [s] with step dt.
   void Assign(const SolveResult& r, int N, double t0, double dt, uint64_t stamp_ns);
@@ -34,8 +38,9 @@ class Policy {
   int N_ = 0, nx_ = 0, nu_ = 0;
   double t0_ = 0, dt_ = 0;
   uint64_t stamp_ns_ = 0;
+  void ResizeBuffers(int max_n);
   std::vector<Eigen::VectorXd> u_, x_;
-  std::vector<Eigen::MatrixXd> K_;
+  Gains K_;
 };
 
 }  // namespace pneuma

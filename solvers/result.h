@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "problems/ocp.h"
+#include "solvers/gains.h"
 
 namespace pneuma {
 
@@ -63,7 +64,7 @@ struct SolveResult {
   SolveTimings timings;
   std::vector<IterationRecord> trace;   ///< reserved at Setup
   Trajectory traj;                      ///< xs rolled out through F from the returned us
-  std::vector<Eigen::MatrixXd> K;       ///< feedback gains (nu x nx) per stage, if has_gains
+  Gains K;                              ///< feedback gains (nu x nx) per stage, if has_gains
   bool has_gains = false;
   int native_status = 0;                ///< backend-native code (Ipopt's ApplicationReturnStatus)
   std::string native_name;              ///< its name

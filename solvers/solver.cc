@@ -132,8 +132,9 @@ void Solver::Setup(const Problem& p, int max_horizon) {
   violation_scratch_.setZero(rows);
   result_ = SolveResult{};
   result_.traj.Resize(setup_max_n_, setup_nx_, setup_nu_);
-  // Gains (block diagonal in the stacked dimensions on the block path).
-  result_.K.assign(setup_max_n_, Eigen::MatrixXd::Zero(setup_nu_, setup_nx_));
+  // Gains: block-diagonal (only each block's own entries stored) on the block path.
+  if (p.separable() && settings_.block_mode == BlockMode::kBlocks) result_.K.Resize(setup_max_n_, p);
+  else result_.K.ResizeDense(setup_max_n_, setup_nu_, setup_nx_);
   block_solvers_.clear();
   block_warm_.clear();
   pool_.reset();
@@ -246,7 +247,8 @@ void Solver::SolveBlocks(const Problem& p, const Trajectory* warm_start) {
     for (int k = 0; k <= p.N; ++k) result_.traj.xs[k].segment(xo, nx) = r.traj.xs[k];
     for (int k = 0; k < p.N; ++k) {
       result_.traj.us[k].segment(uo, nu) = r.traj.us[k];
-      if (r.has_gains) result_.K[k].block(uo, xo, nu, nx) = r.K[k];
+      if (r.has_gains)
+        for (int i = 0; i < nu; ++i) result_.K.Row(k, uo + i) = r.K.Row(k, i);
     }
     result_.has_gains = result_.has_gains && r.has_gains;
     if (Severity(r.status) > Severity(result_.status)) {

@@ -34,7 +34,7 @@ MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver
   warm_.Resize(problem_.N, problem_.nx(), problem_.nu());
   x0_.setZero(problem_.nx());
   inputs_.assign(n_act_, ActuatorInputs{});
-  policies_.ForEach([&](Policy& p) { p.Resize(problem_.N, problem_.nx(), problem_.nu()); });
+  policies_.ForEach([&](Policy& p) { p.Resize(problem_.N, problem_); });
   for (auto& u : last_u_) u.store(settings_.u_safe);
   for (auto& b : bias_) b.store(0.0);
   predicted_.setZero(problem_.nx());
@@ -94,8 +94,7 @@ void MpcController::Plan(const PlantSample& s) {
     x0_[2 * a + 1] = last_u_[a].load();
     if (!bad) inputs_[a] = ActuatorInputs{s.v[a], s.v_dot[a], s.p_c, s.p_r};
   }
-  problem_.SetStartTime(s.t);
-  problem_.HoldInputs(inputs_.data());
+  problem_.SetStartTime(s.t, inputs_.data());
   problem_.SetInitialState(x0_);
   if (gain > 0) ShiftReferences();
   last_x_model_ = x0_;

@@ -53,6 +53,8 @@ class MpcController final : public Controller {
   void InjectPlannerFault(Fault f) { fault_.store(f); }
 
   const Problem& problem() const { return problem_; }
+  /// The planner's last solve (benchmarks and tests compare planners with it).
+  const SolveResult& last_solve() const { return solver_->last_result(); }
 
  private:
   void Plan(const PlantSample& s);

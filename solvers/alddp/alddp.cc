@@ -45,8 +45,13 @@ void AlDdpSolver::DoSolve(const Problem& p, const Trajectory* warm_start, SolveR
     al_.UpdateMultipliers(p, r.traj);
     if (violation > al_settings_.min_violation_decrease * previous_violation) {
       if (al_.rho() * al_settings_.rho_factor > al_settings_.rho_max) {
-        r.status = SolveStatus::kInfeasible;
-        r.message = "penalty limit reached with constraints still violated";
+        if (violation <= al_settings_.acceptable_violation && inner_converged) {
+          r.status = SolveStatus::kAcceptable;
+          r.message = "penalty limit reached with constraints within the acceptable violation";
+        } else {
+          r.status = SolveStatus::kInfeasible;
+          r.message = "penalty limit reached with constraints still violated";
+        }
         break;
       }
       al_.set_rho(al_.rho() * al_settings_.rho_factor);
@@ -66,6 +71,7 @@ bool AlDdpSolver::SetBackendOption(const std::string& key, const std::string& va
   else if (key == "rho_factor") al_settings_.rho_factor = ParseNumber(key, value);
   else if (key == "rho_max") al_settings_.rho_max = ParseNumber(key, value);
   else if (key == "max_outer") al_settings_.max_outer = ParseInt(key, value);
+  else if (key == "acceptable_violation") al_settings_.acceptable_violation = ParseNumber(key, value);
   else if (key == "mu_init") ddp_.mu_init = ParseNumber(key, value);
   else return false;
   return true;
@@ -77,6 +83,7 @@ void AlDdpSolver::DescribeBackendSettings(std::map<std::string, std::string>& ou
   out["rho_factor"] = fmt::format("{}", al_settings_.rho_factor);
   out["rho_max"] = fmt::format("{}", al_settings_.rho_max);
   out["max_outer"] = std::to_string(al_settings_.max_outer);
+  out["acceptable_violation"] = fmt::format("{}", al_settings_.acceptable_violation);
   out["mu_init"] = fmt::format("{}", ddp_.mu_init);
 }
 

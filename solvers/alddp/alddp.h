@@ -11,7 +11,12 @@ struct AlSettings {
   double violation_tolerance = 1e-6;  ///< stop when max g <= this (constraint units: MPa, V)
   double rho_init = 10.0;             ///< initial penalty
   double rho_factor = 10.0;           ///< penalty growth when the violation does not drop enough
-  double rho_max = 1e12;              ///< beyond this: infeasible
+  double rho_max = 1e12;              ///< beyond this: infeasible (or acceptable, below)
+  /// At the penalty limit, a violation at most this is "acceptable", not
+  /// "infeasible": the penalty stalls a few times above violation_tolerance on
+  /// feasible problems whose constraint is active along a bound (seeded
+  /// property test, e.g. chamber-steps with du_max active: 3.7e-6).
+  double acceptable_violation = 1e-5;
   double min_violation_decrease = 0.25;  ///< grow rho unless violation <= this * previous
   int max_outer = 40;
 };

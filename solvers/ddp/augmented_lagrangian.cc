@@ -27,7 +27,7 @@ void AugmentedLagrangian::Reset(double rho) {
   for (auto& l : lambda_) l.setZero();
 }
 
-double AugmentedLagrangian::Value(const Problem& p, int k, const Eigen::VectorXd& x, const Eigen::VectorXd& u) {
+double AugmentedLagrangian::Value(const Problem& p, int k, ConstVec x, ConstVec u) {
   double v = 0;
   const bool terminal = k == p.N;
   const Eigen::VectorXd& lam = terminal ? lambda_.back() : lambda_[k];
@@ -47,9 +47,8 @@ double AugmentedLagrangian::Value(const Problem& p, int k, const Eigen::VectorXd
   return v;
 }
 
-void AugmentedLagrangian::AddDerivatives(const Problem& p, int k, const Eigen::VectorXd& x, const Eigen::VectorXd& u,
-                                         Eigen::VectorXd& lx, Eigen::VectorXd& lu, Eigen::MatrixXd& lxx,
-                                         Eigen::MatrixXd& lux, Eigen::MatrixXd& luu) {
+void AugmentedLagrangian::AddDerivatives(const Problem& p, int k, ConstVec x, ConstVec u, Vec lx, Vec lu, Mat lxx,
+                                         Mat lux, Mat luu) {
   const bool terminal = k == p.N;
   const Eigen::VectorXd& lam = terminal ? lambda_.back() : lambda_[k];
   for (size_t c = 0; c < p.constraints.size(); ++c) {

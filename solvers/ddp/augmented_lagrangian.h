@@ -20,11 +20,9 @@ class AugmentedLagrangian {
   void set_rho(double rho) { rho_ = rho; }
 
   /// phi summed over the constraint rows of stage k (k < N) or the terminal node (k == N).
-  double Value(const Problem& p, int k, const Eigen::VectorXd& x, const Eigen::VectorXd& u);
+  double Value(const Problem& p, int k, ConstVec x, ConstVec u);
   /// Adds phi's gradient and Gauss-Newton Hessian to the cost derivatives.
-  void AddDerivatives(const Problem& p, int k, const Eigen::VectorXd& x, const Eigen::VectorXd& u,
-                      Eigen::VectorXd& lx, Eigen::VectorXd& lu, Eigen::MatrixXd& lxx, Eigen::MatrixXd& lux,
-                      Eigen::MatrixXd& luu);
+  void AddDerivatives(const Problem& p, int k, ConstVec x, ConstVec u, Vec lx, Vec lu, Mat lxx, Mat lux, Mat luu);
   /// lambda <- max(0, lambda + rho g) along the trajectory; returns the max violation.
   double UpdateMultipliers(const Problem& p, const Trajectory& traj);
   /// Max constraint violation along the trajectory (path constraints only).

@@ -5,13 +5,15 @@
 // feed-forward term accepted by the ratio of actual to expected reduction.
 // Control limits are either clamped in the forward pass only (iLQG) or handled
 // by the box QP in the backward pass (Tassa, Mansard & Todorov, ICRA 2014).
-#include <Eigen/Cholesky>
-#include <Eigen/Core>
-#include <vector>
+//
+// The iteration itself lives in ddp_kernel.h, written once as a template on
+// the state and control dimensions. DdpCore picks the instantiation at Setup:
+// fixed-size arithmetic for the chamber block shape (nx = 2, nu = 1: every
+// block of a separable hand problem), run-time sizes for everything else.
+#include <memory>
 
 #include "problems/ocp.h"
 #include "solvers/ddp/augmented_lagrangian.h"
-#include "solvers/ddp/box_qp.h"
 #include "solvers/result.h"
 #include "solvers/solver.h"
 
@@ -32,8 +34,25 @@ struct DdpSettings {
   double min_reduction_ratio = 1e-4;  ///< accept when actual/expected > this
 };
 
+/// What DdpCore needs of a kernel instantiation.
+class DdpIteration {
+ public:
+  virtual ~DdpIteration() = default;
+  virtual void Run(const Problem& p, const Trajectory* warm_start, const SolverSettings& s, const DdpSettings& ds,
+                   int max_iterations, double t_start, AugmentedLagrangian* al, SolveResult& r) = 0;
+  virtual double cost() const = 0;
+  /// True when this instantiation runs on compile-time sizes (for benchmarks).
+  virtual bool fixed_size() const = 0;
+};
+
 class DdpCore {
  public:
+  DdpCore();
+  ~DdpCore();
+  DdpCore(DdpCore&&) noexcept;
+  DdpCore& operator=(DdpCore&&) noexcept;
+
+  /// Sizes every workspace for problems shaped like p with N <= max_n.
   void Setup(const Problem& p, int max_n, ControlLimits limits);
 
   /// Runs DDP iterations from the warm start (or u = 0), both projected onto
@@ -44,32 +63,11 @@ class DdpCore {
            int max_iterations, double t_start, AugmentedLagrangian* al, SolveResult& r);
 
   /// Total (augmented) cost of the current trajectory.
-  double cost() const { return cost_; }
-  const Trajectory& trajectory() const { return traj_; }
+  double cost() const;
+  bool fixed_size() const;
 
  private:
-  double StageCost(const Problem& p, int k, const Eigen::VectorXd& x, const Eigen::VectorXd& u, AugmentedLagrangian* al);
-  double TerminalCost(const Problem& p, const Eigen::VectorXd& x, AugmentedLagrangian* al);
-  void ComputeDerivatives(const Problem& p, AugmentedLagrangian* al);
-  bool BackwardPass(const Problem& p, double mu);
-  double ForwardPass(const Problem& p, double alpha, AugmentedLagrangian* al);
-  void Project(const Problem& p, Eigen::VectorXd& u, int k) const;
-
-  ControlLimits limits_ = ControlLimits::kBoxQp;
-  std::unique_ptr<DynamicsData> data_;
-  Trajectory traj_, trial_;
-  // Per-stage derivatives and gains.
-  std::vector<Eigen::MatrixXd> fx_, fu_, lxx_, lux_, luu_, K_;
-  std::vector<Eigen::VectorXd> lx_, lu_, kff_;
-  // Backward-pass scratch.
-  Eigen::VectorXd Vx_, Qx_, Qu_, tmp_u_, lower_, upper_, du_, dx_;
-  Eigen::MatrixXd Vxx_, Qxx_, Quu_, Qux_, QuuR_, QuxR_, VxxF_, VxxU_, tmp_ux_, tmp_xx_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;
-  BoxQp box_;
-  std::vector<double> alphas_;
-  double cost_ = 0;
-  double dV1_ = 0, dV2_ = 0;  // expected reduction: -(alpha*dV1 + alpha^2*dV2)
-  double model_s_ = 0, la_s_ = 0;
+  std::unique_ptr<DdpIteration> impl_;
 };
 
 }  // namespace pneuma

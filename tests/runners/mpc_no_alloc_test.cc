@@ -1,0 +1,74 @@
+// No heap allocation in the MPC planner update (x0, inputs and reference
+// window from the sample, warm start, solve, policy publish) or in the reply
+// path (policy evaluation, clamping), after the first plans, for the block
+// and the stacked hand and a single chamber; and none in the PIDF reply.
+#include <gtest/gtest.h>
+
+#include "problems/registry.h"
+#include "runners/mpc/mpc_controller.h"
+#include "runners/mpc/pidf_controller.h"
+#include "runners/mpc/plant.h"
+#include "solvers/registry.h"
+#include "tests/support/malloc_counter.h"
+
+namespace pneuma {
+namespace {
+
+struct Counts {
+  long plan = 0, reply = 0;
+};
+
+// Runs the controller in closed loop with the planning model; counts the
+// allocations of every PlanNow and Reply after `warmup` ticks.
+Counts CountOverTicks(Controller& c, Plant& plant, int warmup, int ticks) {
+  PlantSample s;
+  double u[kMaxActuators];
+  Counts n;
+  for (int t = 0; t < warmup + ticks; ++t) {
+    plant.Sample(s);
+    const bool armed = t >= warmup;
+    const long plan = test::CountAllocations([&] { c.PlanNow(s); });
+    const long reply = test::CountAllocations([&] { c.Reply(s, 1000 + t, u); });
+    if (armed) {
+      n.plan += plan;
+      n.reply += reply;
+    }
+    plant.Apply(u);
+  }
+  return n;
+}
+
+TEST(MpcNoAlloc, PlannerUpdateAndReplyAllocateNothing) {
+  if (!test::kMallocCounterActive) GTEST_SKIP() << "malloc is owned by the sanitizer runtime";
+  ASSERT_TRUE(test::MallocCounterWorks()) << "malloc interposition is not active";
+  struct Case {
+    const char* problem;
+    const char* solver;
+    const char* separable;
+  };
+  for (const Case& k : {Case{"chamber-sine", "boxddp", "blocks"}, Case{"chamber-sine", "ilqg", "blocks"},
+                        Case{"hand-40", "boxddp", "blocks"}, Case{"hand-40", "boxddp", "stacked"}}) {
+    const ProblemConfig cfg = ShippedProblemConfig(k.problem);
+    auto solver = MakeSolver(k.solver);
+    solver->Set("separable", k.separable);
+    MpcController c(cfg, std::move(solver), MpcSettings{});
+    auto plant = MakeModelPlant(cfg);
+    const int ticks = std::string(k.separable) == "stacked" ? 3 : 20;
+    const Counts n = CountOverTicks(c, *plant, 3, ticks);
+    EXPECT_EQ(n.plan, 0) << k.problem << " " << k.solver << " " << k.separable << ": planner update";
+    EXPECT_EQ(n.reply, 0) << k.problem << " " << k.solver << " " << k.separable << ": reply path";
+    EXPECT_GT(c.planner_stats().plans, 0u);
+  }
+}
+
+TEST(MpcNoAlloc, PidfReplyAllocatesNothing) {
+  if (!test::kMallocCounterActive) GTEST_SKIP() << "malloc is owned by the sanitizer runtime";
+  const ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  PidfController c(cfg, PidfGains{});
+  auto plant = MakeModelPlant(cfg);
+  const Counts n = CountOverTicks(c, *plant, 3, 50);
+  EXPECT_EQ(n.plan + n.reply, 0);
+}
+
+}  // namespace
+}  // namespace pneuma
