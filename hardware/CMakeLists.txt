@@ -5,7 +5,7 @@
 # pneuma_models' physics. Only the sim code includes SUNDIALS (privately).
 add_library(pneuma_hardware
   wire_protocol.cc protocol_session.cc watchdog.cc udp.cc udp_driver.cc
-  rig_config.cc sim_rig.cc in_process_driver.cc rig_log.cc rig_process.cc)
+  rig_config.cc sim_rig.cc in_process_driver.cc rig_log.cc rig_process.cc fault_relay.cc)
 add_library(pneuma::hardware ALIAS pneuma_hardware)
 set_target_properties(pneuma_hardware PROPERTIES EXPORT_NAME hardware)
 target_include_directories(pneuma_hardware PUBLIC

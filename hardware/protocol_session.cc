@@ -62,19 +62,24 @@ const char* DropReasonName(DropReason reason) {
 }
 
 std::uint64_t SessionCounters::Dropped() const {
-  std::uint64_t n = wrong_type + no_run + other_peer + wrong_n_act;
+  std::uint64_t n = wrong_type + no_run + other_peer + wrong_n_act + faults_other_peer;
   for (std::uint64_t m : malformed) n += m;
   return n;
 }
 
-ProtocolSession::ProtocolSession(const SessionSettings& settings) : settings_(settings) {
+ProtocolSession::ProtocolSession(const SessionSettings& settings)
+    : settings_(settings),
+      drop_faults_(settings.protocol_fault_interval_ns),
+      hello_faults_(settings.hello_fault_interval_ns),
+      sensor_faults_(settings.sensor_fault_interval_ns) {
   if (settings.n_act < 1 || settings.n_act > kMaxActuators)
     throw std::invalid_argument("ProtocolSession: n_act must be in 1..64, got " +
                                 std::to_string(settings.n_act));
   if (!PositiveFinite(settings.rate_hz))
     throw std::invalid_argument("ProtocolSession: rate_hz must be finite and positive");
-  if (settings.protocol_fault_interval_ns < 0)
-    throw std::invalid_argument("ProtocolSession: protocol_fault_interval_ns must be >= 0");
+  if (settings.protocol_fault_interval_ns < 0 || settings.hello_fault_interval_ns < 0 ||
+      settings.sensor_fault_interval_ns < 0)
+    throw std::invalid_argument("ProtocolSession: FAULT rate-limit intervals must be >= 0");
 }
 
 SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size,
@@ -91,7 +96,7 @@ SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size
     return action;
   }
   switch (header.type) {
-    case MessageType::kHello: HandleHello(data, size, from, &action); break;
+    case MessageType::kHello: HandleHello(data, size, from, now_ns, &action); break;
     case MessageType::kState: HandleState(data, size, from, now_ns, &action); break;
     case MessageType::kFault: HandleFault(data, size, from, now_ns, &action); break;
     case MessageType::kCommand:
@@ -102,15 +107,20 @@ SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size
 }
 
 void ProtocolSession::HandleHello(const std::uint8_t* data, std::size_t size, PeerAddress from,
-                                  SessionAction* action) {
+                                  std::int64_t now_ns, SessionAction* action) {
   HelloMessage hello;
   DecodeHello(data, size, &hello);  // cannot fail: HELLO has no payload checks beyond the header
   const Header& h = hello.header;
   if (h.n_act != settings_.n_act) {
     // The one n_act mismatch that is answered: the driver must learn what we
-    // expect. Not rate-limited: it is one reply per HELLO, no amplification.
-    // The current run, if any, is left as it was.
+    // expect. Rate-limited on its own limiter (a driver retrying HELLO still
+    // hears within a second; a flood of HELLOs from spoofed sources is not
+    // amplified into a flood of FAULTs). The current run is left as it was.
     ++counters_.hellos_rejected;
+    if (!hello_faults_.Allow(now_ns)) {
+      ++counters_.hello_faults_suppressed;
+      return;
+    }
     ++counters_.protocol_faults_sent;
     char text[96];
     const int len = std::snprintf(text, sizeof text, "HELLO n_act %u, controller expects %d",
@@ -132,6 +142,7 @@ void ProtocolSession::HandleHello(const std::uint8_t* data, std::size_t size, Pe
   last_seq_ = 0;
   plant_time_s_ = 0.0;
   bad_mask_ = 0;
+  unreported_mask_ = 0;
 
   action->new_run = true;
   action->reply = SessionReply::kHello;
@@ -168,7 +179,7 @@ void ProtocolSession::HandleState(const std::uint8_t* data, std::size_t size, Pe
         static_cast<double>(static_cast<std::int64_t>(h.t_ns - t_ns_hello_)) * 1e-9;
     if (t > plant_time_s_) plant_time_s_ = t;
     action->state_advanced = true;
-    UpdateBadSensors(latest_, action);
+    UpdateBadSensors(latest_, now_ns, action);
   } else if (h.seq == last_seq_) {
     ++counters_.states_duplicate;
   } else {
@@ -184,36 +195,53 @@ void ProtocolSession::HandleState(const std::uint8_t* data, std::size_t size, Pe
   action->safe_mask = bad_mask_;
 }
 
-void ProtocolSession::UpdateBadSensors(const StateMessage& state, SessionAction* action) {
+void ProtocolSession::UpdateBadSensors(const StateMessage& state, std::int64_t now_ns,
+                                        SessionAction* action) {
   bool supply_bad = false;
   const std::uint64_t bad = BadSensorMask(state, &supply_bad);
   // An episode runs from an actuator's first bad STATE to its next good one;
-  // only its start is reported.
+  // only its start is reported. Starts the rate limit held back stay
+  // pending while their episode lasts (one that ended needs no report: the
+  // COMMAND flags carried it).
   const std::uint64_t started = bad & ~bad_mask_;
   bad_mask_ = bad;
-  if (started == 0) return;
   counters_.bad_sensor_episodes += static_cast<std::uint64_t>(PopCount(started));
+  unreported_mask_ = (unreported_mask_ | started) & bad;
+  if (unreported_mask_ == 0) return;
+  if (!sensor_faults_.Ready(now_ns)) {
+    // Count each held-back FAULT once, when its episodes begin, not per tick.
+    if (started != 0) ++counters_.bad_sensor_faults_suppressed;
+    return;
+  }
+  sensor_faults_.Allow(now_ns);
   ++counters_.bad_sensor_faults_sent;
   action->send_fault = true;
   action->fault = MakeFault(kFaultBadSensor, state.header.seq, state.header.n_act,
                             state.header.t_ns, {});
-  BadSensorReason(started, supply_bad, &action->fault);
+  BadSensorReason(unreported_mask_, supply_bad, &action->fault);
+  unreported_mask_ = 0;
 }
 
 void ProtocolSession::HandleFault(const std::uint8_t* data, std::size_t size, PeerAddress from,
                                   std::int64_t now_ns, SessionAction* action) {
-  (void)from;  // FAULTs are informational: accepted from any source, like logs
   FaultMessage fault;
   DecodeFault(data, size, &fault);  // cannot fail: DecodeHeader checked reason_len
+  // FAULTs are never answered (spec: no loops, no amplification), and only
+  // the run's peer is listened to: a stranger's FAULT is counted and ignored.
+  if (!in_run_ || from != peer_) {
+    action->drop = DropReason::kOtherPeer;
+    ++counters_.faults_other_peer;
+    return;
+  }
   if (fault.header.n_act != settings_.n_act)
-    return Drop(DropReason::kWrongNAct, DecodeResult::kOk, &fault.header, now_ns, action);
+    return Drop(DropReason::kWrongNAct, DecodeResult::kOk, &fault.header, now_ns, action, false);
   ++counters_.faults_received;
   last_fault_ = fault;
   action->fault_received = true;
 }
 
 void ProtocolSession::Drop(DropReason reason, DecodeResult decode, const Header* authentic,
-                           std::int64_t now_ns, SessionAction* action) {
+                           std::int64_t now_ns, SessionAction* action, bool answer) {
   action->drop = reason;
   action->decode = decode;
   const char* what = "";
@@ -241,15 +269,12 @@ void ProtocolSession::Drop(DropReason reason, DecodeResult decode, const Header*
     case DropReason::kNone:
       return;
   }
-  // Rate limit across all drops. A clock that stepped backwards re-arms the
-  // limit rather than silencing FAULTs until it catches up.
-  const std::int64_t elapsed = now_ns - last_protocol_fault_ns_;
-  if (protocol_fault_sent_ && elapsed >= 0 && elapsed < settings_.protocol_fault_interval_ns) {
+  if (!answer) return;
+  // One limit across all drop reasons and sources (spec: one per second).
+  if (!drop_faults_.Allow(now_ns)) {
     ++counters_.protocol_faults_suppressed;
     return;
   }
-  protocol_fault_sent_ = true;
-  last_protocol_fault_ns_ = now_ns;
   ++counters_.protocol_faults_sent;
   char text[kMaxReasonLength + 1];
   const int len = std::snprintf(text, sizeof text, "dropped: %s", what);

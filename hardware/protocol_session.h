@@ -8,15 +8,23 @@
 #include <cstdint>
 
 #include "hardware/peer_address.h"
+#include "hardware/rate_limiter.h"
 #include "hardware/wire_protocol.h"
 
 namespace pneuma {
 
 /// Controller configuration of a session.
+/// Every FAULT the session sends is rate-limited, one limiter per kind so a
+/// flood of one kind (junk from a stranger) cannot starve another (the
+/// rejection a misconfigured driver needs). What a limit holds back is
+/// counted; bad-sensor episodes held back are reported by the next FAULT 1
+/// the limit lets through if they are still going on.
 struct SessionSettings {
   int n_act = 1;                                   ///< actuators the controller plans for, 1..64
   double rate_hz = 100.0;                          ///< controller rate sent in HELLO replies [Hz]
-  std::int64_t protocol_fault_interval_ns = 1000000000;  ///< min gap between drop FAULTs (code 4) [ns]
+  std::int64_t protocol_fault_interval_ns = kDefaultFaultIntervalNs;  ///< min gap between drop FAULTs (code 4) [ns]
+  std::int64_t hello_fault_interval_ns = kDefaultFaultIntervalNs;     ///< min gap between HELLO rejections (code 4) [ns]
+  std::int64_t sensor_fault_interval_ns = kDefaultFaultIntervalNs;    ///< min gap between FAULT 1s [ns]
 };
 
 /// Why the session dropped a datagram (never answered except by the
@@ -26,7 +34,7 @@ enum class DropReason : std::uint8_t {
   kMalformed,   ///< Decode* rejected it; SessionAction::decode says why
   kWrongType,   ///< well formed, but a type the controller does not take (COMMAND)
   kNoRun,       ///< STATE before any HELLO
-  kOtherPeer,   ///< STATE from a source other than the run's peer
+  kOtherPeer,   ///< STATE or FAULT from a source other than the run's peer (or before any run)
   kWrongNAct,   ///< STATE or FAULT whose n_act differs from the controller's
 };
 const char* DropReasonName(DropReason reason);
@@ -76,8 +84,11 @@ struct SessionCounters {
   std::uint64_t other_peer = 0;
   std::uint64_t wrong_n_act = 0;
 
+  std::uint64_t faults_other_peer = 0;  ///< FAULTs not from the run's peer: ignored, never answered
+
   std::uint64_t hellos_accepted = 0;
-  std::uint64_t hellos_rejected = 0;  ///< wrong n_act, answered by FAULT 4
+  std::uint64_t hellos_rejected = 0;  ///< wrong n_act, answered by FAULT 4 (rate limit permitting)
+  std::uint64_t hello_faults_suppressed = 0;  ///< rejections held back by their rate limit
   std::uint64_t states_newer = 0;
   std::uint64_t states_duplicate = 0;
   std::uint64_t states_older = 0;
@@ -85,6 +96,7 @@ struct SessionCounters {
 
   std::uint64_t bad_sensor_episodes = 0;  ///< per actuator; one FAULT 1 may report several
   std::uint64_t bad_sensor_faults_sent = 0;
+  std::uint64_t bad_sensor_faults_suppressed = 0;  ///< FAULT 1s held back by the rate limit
   std::uint64_t protocol_faults_sent = 0;        ///< FAULT 4, drops and rejected HELLOs
   std::uint64_t protocol_faults_suppressed = 0;  ///< drop FAULTs held back by the rate limit
 
@@ -124,16 +136,17 @@ class ProtocolSession {
 
  private:
   void HandleHello(const std::uint8_t* data, std::size_t size, PeerAddress from,
-                   SessionAction* action);
+                   std::int64_t now_ns, SessionAction* action);
   void HandleState(const std::uint8_t* data, std::size_t size, PeerAddress from,
                    std::int64_t now_ns, SessionAction* action);
   void HandleFault(const std::uint8_t* data, std::size_t size, PeerAddress from,
                    std::int64_t now_ns, SessionAction* action);
   // Counts the drop and, rate limit permitting, asks for a FAULT 4.
   // authentic: the header passed the CRC, so its seq and t_ns can be echoed.
+  // answer false: the dropped datagram was a FAULT, which is never answered.
   void Drop(DropReason reason, DecodeResult decode, const Header* authentic,
-            std::int64_t now_ns, SessionAction* action);
-  void UpdateBadSensors(const StateMessage& state, SessionAction* action);
+            std::int64_t now_ns, SessionAction* action, bool answer = true);
+  void UpdateBadSensors(const StateMessage& state, std::int64_t now_ns, SessionAction* action);
 
   SessionSettings settings_;
   SessionCounters counters_;
@@ -150,8 +163,10 @@ class ProtocolSession {
   StateMessage latest_;
   StateMessage scratch_;  // decode target, so a rejected STATE never touches latest_
 
-  bool protocol_fault_sent_ = false;
-  std::int64_t last_protocol_fault_ns_ = 0;
+  std::uint64_t unreported_mask_ = 0;  // episodes begun whose FAULT 1 the rate limit held back
+  RateLimiter drop_faults_;
+  RateLimiter hello_faults_;
+  RateLimiter sensor_faults_;
   FaultMessage last_fault_;
 };
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "hardware/in_process_driver.h"
+#include "hardware/rate_limiter.h"
 #include "hardware/rig_log.h"
 #include "hardware/sim_rig.h"
 #include "hardware/udp.h"
@@ -110,6 +111,18 @@ class RigRun {
     if (g_signal.load() != 0) return true;
     return o_.stop != nullptr && o_.stop->load();
   }
+  void DecodeError(DecodeResult r) {
+    ++s_.decode_errors;
+    ++s_.decode_errors_by_reason[static_cast<std::size_t>(r)];
+  }
+  // True for a datagram to handle; counts one too large to be the protocol's.
+  bool Received(const UdpRecvResult& r) {
+    if (r.status == UdpStatus::kTruncated) {
+      ++s_.decode_errors;
+      ++s_.oversized;
+    }
+    return r.status == UdpStatus::kOk;
+  }
   void Send(const std::uint8_t* data, std::size_t size) {
     if (size == 0 || socket_->SendTo(data, size, controller_) != UdpStatus::kOk) ++s_.send_errors;
   }
@@ -129,6 +142,7 @@ class RigRun {
   std::unique_ptr<UdpSocket> socket_;
   std::unique_ptr<RigLog> log_;
   std::unique_ptr<DriverWatchdog> watchdog_;
+  RateLimiter watchdog_faults_;
   PeerAddress controller_{};
   int n_ = 0;
 
@@ -178,19 +192,19 @@ int RigRun::Hello() {
     }
     const std::int64_t wait_ns = std::min(next_send, give_up) - now;
     const UdpRecvResult r = socket_->RecvFrom(rx_, sizeof rx_, std::clamp<std::int64_t>(wait_ns / 1000, 1, kWaitSliceUs));
-    if (r.status != UdpStatus::kOk) continue;
+    if (!Received(r)) continue;
     if (r.from != controller_) {
       ++s_.other_peer;
       continue;
     }
     Header h;
-    if (DecodeHeader(rx_, r.size, &h) != DecodeResult::kOk) {
-      ++s_.decode_errors;
+    if (const DecodeResult dr = DecodeHeader(rx_, r.size, &h); dr != DecodeResult::kOk) {
+      DecodeError(dr);
       continue;
     }
     if (h.type == MessageType::kFault) {
-      if (DecodeFault(rx_, r.size, &fault_) != DecodeResult::kOk) {
-        ++s_.decode_errors;
+      if (const DecodeResult dr = DecodeFault(rx_, r.size, &fault_); dr != DecodeResult::kOk) {
+        DecodeError(dr);
         continue;
       }
       ++s_.controller_faults;
@@ -210,8 +224,8 @@ int RigRun::Hello() {
       continue;
     }
     HelloMessage reply;
-    if (DecodeHello(rx_, r.size, &reply) != DecodeResult::kOk) {
-      ++s_.decode_errors;
+    if (const DecodeResult dr = DecodeHello(rx_, r.size, &reply); dr != DecodeResult::kOk) {
+      DecodeError(dr);
       continue;
     }
     if (reply.header.seq >= seq) {  // not one of ours (ours are 0..seq-1)
@@ -241,8 +255,8 @@ void RigRun::SendState(std::uint32_t seq, std::uint64_t t_ns) {
 }
 
 void RigRun::HandleFault(std::size_t size) {
-  if (DecodeFault(rx_, size, &fault_) != DecodeResult::kOk) {
-    ++s_.decode_errors;
+  if (const DecodeResult dr = DecodeFault(rx_, size, &fault_); dr != DecodeResult::kOk) {
+    DecodeError(dr);
     return;
   }
   if (fault_.header.n_act != n_) {
@@ -266,8 +280,8 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
     return false;
   }
   Header h;
-  if (DecodeHeader(rx_, size, &h) != DecodeResult::kOk) {
-    ++s_.decode_errors;
+  if (const DecodeResult dr = DecodeHeader(rx_, size, &h); dr != DecodeResult::kOk) {
+    DecodeError(dr);
     return false;
   }
   if (!AcceptedByDriver(h.type)) {
@@ -282,8 +296,8 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
     ++s_.wrong_type;
     return false;
   }
-  if (DecodeCommand(rx_, size, &command_) != DecodeResult::kOk) {
-    ++s_.decode_errors;
+  if (const DecodeResult dr = DecodeCommand(rx_, size, &command_); dr != DecodeResult::kOk) {
+    DecodeError(dr);
     return false;
   }
   if (command_.header.n_act != n_) {
@@ -325,13 +339,19 @@ void RigRun::ApplyAndAdvance(const double* u, double command_offset_s) {
 void RigRun::CloseTick(bool served, double command_offset_s) {
   if (!served) ++s_.missed_ticks;
   const WatchdogTick tick = watchdog_->OnTick();
-  if (tick.send_fault) {
+  // FAULT 3 once per trip, and at most one per watchdog_fault_interval_s: a
+  // link that flaps trips often, and STATE flag bit 0 carries safe mode
+  // every tick anyway.
+  if (tick.send_fault && watchdog_faults_.Allow(MonoNs())) {
     fault_ = MakeFault(kFaultWatchdog, state_.header.seq, static_cast<std::uint16_t>(n_), state_.header.t_ns,
                        "driver watchdog: 3 ticks without a valid COMMAND; every valve at its safe value");
     Send(tx_, EncodeFault(fault_, tx_, sizeof tx_));
     ++s_.watchdog_faults_sent;
+  } else if (tick.send_fault) {
+    ++s_.watchdog_faults_suppressed;
   }
   if (served) return;  // already advanced at the command's arrival
+  if (tick.safe_mode) ++s_.vented_ticks;
   for (int i = 0; i < n_; ++i) applied_[i] = tick.safe_mode ? watchdog_->safe_value() : held_[i];
   ApplyAndAdvance(applied_, command_offset_s);
 }
@@ -369,9 +389,11 @@ int RigRun::Run() {
   }
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!(std::isfinite(o_.duration_s) && o_.duration_s >= 0) || o_.ticks < 0 || !positive(o_.hello_interval_s) ||
-      !positive(o_.hello_timeout_s) || !positive(o_.tick_timeout_s)) {
+      !positive(o_.hello_timeout_s) || !positive(o_.tick_timeout_s) ||
+      !(std::isfinite(o_.watchdog_fault_interval_s) && o_.watchdog_fault_interval_s >= 0)) {
     std::fprintf(stderr,
-                 "pneuma rig: error: duration and ticks must be >= 0, hello interval / timeout and tick timeout > 0\n");
+                 "pneuma rig: error: duration, ticks and the FAULT 3 interval must be >= 0, hello interval / timeout "
+                 "and tick timeout > 0\n");
     return kRigExitBadInput;
   }
   try {
@@ -385,6 +407,7 @@ int RigRun::Run() {
   try {
     rig_ = std::make_unique<SimRig>(o_.config);
     watchdog_ = std::make_unique<DriverWatchdog>(o_.watchdog);
+    watchdog_faults_ = RateLimiter(static_cast<std::int64_t>(o_.watchdog_fault_interval_s * 1e9));
     socket_ = std::make_unique<UdpSocket>(o_.bind);
     if (!o_.log_dir.empty()) log_ = std::make_unique<RigLog>(o_.log_dir, o_.config.n_act);
   } catch (const std::invalid_argument& e) {
@@ -439,7 +462,7 @@ int RigRun::Run() {
         }
         const UdpRecvResult r =
             socket_->RecvFrom(rx_, sizeof rx_, std::clamp<std::int64_t>(left / 1000, 1, kWaitSliceUs));
-        if (r.status == UdpStatus::kOk && Handle(r.size, r.from, seq, false)) {
+        if (Received(r) && Handle(r.size, r.from, seq, false)) {
           served = true;
           ApplyAndAdvance(held_, 0.0);
         }
@@ -463,7 +486,7 @@ int RigRun::Run() {
       if (left <= 0 || StopRequested()) break;
       const UdpRecvResult r =
           socket_->RecvFrom(rx_, sizeof rx_, std::clamp<std::int64_t>(left / 1000, 1, kWaitSliceUs));
-      if (r.status == UdpStatus::kOk && Handle(r.size, r.from, seq, served)) {
+      if (Received(r) && Handle(r.size, r.from, seq, served)) {
         served = true;
         ApplyAndAdvance(held_, static_cast<double>(MonoNs() - deadline) * 1e-9);
       }
@@ -475,7 +498,7 @@ int RigRun::Run() {
     for (;;) {
       const UdpRecvResult r = socket_->RecvFrom(rx_, sizeof rx_, 0);
       if (r.status == UdpStatus::kTimeout || r.status == UdpStatus::kError) break;
-      if (r.status == UdpStatus::kOk && Handle(r.size, r.from, seq, served)) {
+      if (Received(r) && Handle(r.size, r.from, seq, served)) {
         served = true;
         ApplyAndAdvance(held_, static_cast<double>(MonoNs() - deadline) * 1e-9);
       }
@@ -496,12 +519,14 @@ void PrintSummary(const RigSummary& s) {
   fmt::print(stderr,
              "pneuma rig: {} ticks in {:.3f} s ({:.0f} ticks/s, {}){}\n"
              "  commands in time {}, missed ticks {}, late {}, duplicate {}, clamped values {}\n"
-             "  watchdog trips {} (FAULT 3 sent {}), controller faults {} (code 1: {}, 2: {}, 3: {}, 4: {}, other: {})\n"
+             "  watchdog trips {} (FAULT 3 sent {}, rate-limited {}), vented ticks {}, controller faults {} "
+             "(code 1: {}, 2: {}, 3: {}, 4: {}, other: {})\n"
              "  dropped: malformed {}, wrong type {}, wrong n_act {}, other peer {}; send errors {}\n"
              "  jitter p50/p99/max {}; plant step p50/p99/max {:.0f}/{:.0f}/{:.0f} us; log rows {}\n",
              s.ticks, s.wall_s, s.ticks_per_s, s.lockstep ? "lockstep" : "real time",
              s.stopped_by_signal ? ", stopped by signal" : "", s.commands_in_time, s.missed_ticks, s.late_commands,
-             s.duplicate_commands, s.clamped_commands, s.watchdog_trips, s.watchdog_faults_sent, s.controller_faults,
+             s.duplicate_commands, s.clamped_commands, s.watchdog_trips, s.watchdog_faults_sent,
+             s.watchdog_faults_suppressed, s.vented_ticks, s.controller_faults,
              s.controller_faults_by_code[1], s.controller_faults_by_code[2], s.controller_faults_by_code[3],
              s.controller_faults_by_code[4], s.controller_faults_by_code[0], s.decode_errors, s.wrong_type,
              s.wrong_n_act, s.other_peer, s.send_errors, jitter, s.plant_p50_us, s.plant_p99_us, s.plant_max_us,
@@ -514,17 +539,23 @@ void PrintSummary(const RigSummary& s) {
 
 std::string RigSummaryJson(const RigSummary& s) {
   const auto& f = s.controller_faults_by_code;
+  std::string by_reason;
+  for (std::size_t r = 1; r < kDecodeResultCount; ++r)
+    by_reason += fmt::format("{}\"{}\":{}", r > 1 ? "," : "", DecodeResultName(static_cast<DecodeResult>(r)),
+                             s.decode_errors_by_reason[r]);
   return fmt::format(
       "{{\"lockstep\":{},\"n_act\":{},\"rate_hz\":{},\"bound\":\"{}\",\"hellos_sent\":{},\"ticks\":{},"
       "\"states_sent\":{},\"commands_in_time\":{},\"missed_ticks\":{},\"late_commands\":{},"
       "\"duplicate_commands\":{},\"clamped_commands\":{},\"watchdog_trips\":{},\"watchdog_faults_sent\":{},"
+      "\"watchdog_faults_suppressed\":{},\"vented_ticks\":{},"
       "\"controller_faults\":{},\"controller_faults_by_code\":{{\"1\":{},\"2\":{},\"3\":{},\"4\":{},\"other\":{}}},"
-      "\"decode_errors\":{},\"wrong_type\":{},\"wrong_n_act\":{},\"other_peer\":{},\"send_errors\":{},"
+      "\"decode_errors\":{},\"decode_errors_by_reason\":{{{}}},\"oversized\":{},\"wrong_type\":{},\"wrong_n_act\":{},\"other_peer\":{},\"send_errors\":{},"
       "\"integration_failures\":{},\"log_rows\":{},\"jitter_us\":{},\"plant_us\":{{\"p50\":{},\"p99\":{},"
       "\"max\":{}}},\"wall_s\":{},\"ticks_per_s\":{},\"stopped_by_signal\":{}}}",
       s.lockstep, s.n_act, s.rate_hz, s.bound, s.hellos_sent, s.ticks, s.states_sent, s.commands_in_time,
       s.missed_ticks, s.late_commands, s.duplicate_commands, s.clamped_commands, s.watchdog_trips,
-      s.watchdog_faults_sent, s.controller_faults, f[1], f[2], f[3], f[4], f[0], s.decode_errors, s.wrong_type,
+      s.watchdog_faults_sent, s.watchdog_faults_suppressed, s.vented_ticks, s.controller_faults, f[1], f[2], f[3],
+      f[4], f[0], s.decode_errors, by_reason, s.oversized, s.wrong_type,
       s.wrong_n_act, s.other_peer, s.send_errors, s.integration_failures, s.log_rows,
       s.jitter_measured ? fmt::format("{{\"p50\":{},\"p99\":{},\"max\":{}}}", s.jitter_p50_us, s.jitter_p99_us,
                                       s.jitter_max_us)

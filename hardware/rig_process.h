@@ -12,7 +12,8 @@
 // plant at its arrival time; lockstep: until it arrives or tick_timeout_s
 // passes, applied at the tick start), clamp it to the valve range, and close
 // the tick with the watchdog (3 ticks without a valid COMMAND: every valve to
-// the safe value, FAULT 3 once per trip; the next valid COMMAND ends it).
+// the safe value, FAULT 3 once per trip and at most once per
+// watchdog_fault_interval_s, the rest counted; the next valid COMMAND ends it).
 // COMMANDs answering an older seq are late (counted, not applied). Malformed
 // datagrams are counted and ignored; controller FAULTs are logged on stderr.
 // The end (tick / duration limit, SIGINT / SIGTERM, or the stop flag) vents
@@ -27,6 +28,7 @@
 
 #include "hardware/rig_config.h"
 #include "hardware/watchdog.h"
+#include "hardware/wire_protocol.h"
 
 namespace pneuma {
 
@@ -43,6 +45,7 @@ struct RigOptions {
   double hello_timeout_s = 10.0;            ///< give up waiting for the HELLO reply [s]
   double tick_timeout_s = 1.0;              ///< lockstep: wait for a COMMAND at most this long per tick [s]
   WatchdogSettings watchdog;                ///< trip after 3 ticks, safe value -1 V
+  double watchdog_fault_interval_s = 1.0;   ///< FAULT 3 at most once per this [s]; trips beyond are counted
   bool install_signal_handlers = true;      ///< SIGINT / SIGTERM end the run (restored on return)
   const std::atomic<bool>* stop = nullptr;  ///< optional external stop request (tests, embedding)
   bool quiet = false;                       ///< no start line and no summary on stderr
@@ -68,9 +71,13 @@ struct RigSummary {
   std::uint64_t clamped_commands = 0;    ///< single u values outside the valve range
   std::uint64_t watchdog_trips = 0;
   std::uint64_t watchdog_faults_sent = 0;
+  std::uint64_t watchdog_faults_suppressed = 0;  ///< trips whose FAULT 3 the rate limit held back
+  std::uint64_t vented_ticks = 0;        ///< ticks the watchdog applied the safe value to every valve
   std::uint64_t controller_faults = 0;                   ///< FAULTs received
   std::array<std::uint64_t, 5> controller_faults_by_code{};  ///< [1..4] by code, [0] unknown codes
-  std::uint64_t decode_errors = 0;       ///< malformed datagrams (any Decode* failure)
+  std::uint64_t decode_errors = 0;       ///< malformed datagrams (any Decode* failure, or oversized)
+  std::array<std::uint64_t, kDecodeResultCount> decode_errors_by_reason{};  ///< by DecodeResult
+  std::uint64_t oversized = 0;           ///< datagrams larger than any protocol message (in decode_errors)
   std::uint64_t wrong_type = 0;          ///< well formed, not a type the driver takes
   std::uint64_t wrong_n_act = 0;         ///< COMMAND / FAULT with another n_act
   std::uint64_t other_peer = 0;          ///< datagrams from a source other than the controller

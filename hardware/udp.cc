@@ -89,6 +89,32 @@ PeerAddress ParseUdpUrl(std::string_view url) {
   return address;
 }
 
+PeerAddress ResolveBindAddress(std::string_view url, std::string_view bind_host,
+                               std::string_view url_flag, std::string_view bind_flag) {
+  const PeerAddress parsed = ParseUdpUrl(url);  // validates; throws naming the problem
+  const std::string_view rest = url.substr(kScheme.size());
+  const std::string_view host = rest.substr(0, rest.rfind(':'));
+  const std::string u(url), uf(url_flag), bf(bind_flag);
+  if (bind_host.empty()) {
+    if (IsLoopback(parsed.ip)) return parsed;
+    throw std::invalid_argument(uf + " " + u + " is not a loopback address; this end binds 127.0.0.1 unless " + bf +
+                                " names another address explicitly (add " + bf + " " + std::string(host) +
+                                " to listen there)");
+  }
+  PeerAddress bind;
+  try {
+    bind = ParseUdpUrl("udp://" + std::string(bind_host) + ":0");
+  } catch (const std::invalid_argument&) {
+    throw std::invalid_argument(bf + " '" + std::string(bind_host) +
+                                "': expected a dotted IPv4 address (e.g. 0.0.0.0 or 192.168.1.5) or localhost");
+  }
+  if (!host.empty() && parsed.ip != bind.ip)
+    throw std::invalid_argument(uf + " " + u + " and " + bf + " " + std::string(bind_host) +
+                                " name different addresses; give the host once (e.g. " + uf + " udp://:" +
+                                std::to_string(parsed.port) + " " + bf + " " + std::string(bind_host) + ")");
+  return PeerAddress{bind.ip, parsed.port};
+}
+
 std::string FormatUdpUrl(PeerAddress a) {
   char text[32];
   std::snprintf(text, sizeof text, "udp://%u.%u.%u.%u:%u", (a.ip >> 24) & 0xFFu,

@@ -19,6 +19,22 @@ PeerAddress ParseUdpUrl(std::string_view url);
 /// "udp://A.B.C.D:PORT", the inverse of ParseUdpUrl (for logs and CLIs).
 std::string FormatUdpUrl(PeerAddress address);
 
+/// True for 127.0.0.0/8: reachable from this machine only.
+constexpr bool IsLoopback(std::uint32_t ip) { return (ip >> 24) == 127u; }
+
+/// The bind rule of the control link (README, "Security of the control
+/// link"): an end binds loopback unless `bind_host` names another address
+/// explicitly. `url` is "udp://HOST:PORT" (ParseUdpUrl); `bind_host` a dotted
+/// IPv4 address, "localhost", or empty (not given).
+///  - bind_host empty: HOST must be empty, "localhost" or in 127.0.0.0/8;
+///    any other HOST (0.0.0.0 too) is refused.
+///  - bind_host given: the result is bind_host:PORT; HOST must be empty or
+///    the same address (a different one is a contradiction, refused).
+/// Throws std::invalid_argument naming `url_flag` / `bind_flag` and the fix.
+PeerAddress ResolveBindAddress(std::string_view url, std::string_view bind_host,
+                               std::string_view url_flag = "--listen",
+                               std::string_view bind_flag = "--bind");
+
 enum class UdpStatus : std::uint8_t {
   kOk,
   kTimeout,     ///< RecvFrom: nothing arrived in time

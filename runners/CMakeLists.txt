@@ -2,7 +2,7 @@
 # Subfolders own their files (globbed): sysid/ identification, mpc/ the real-time controller.
 file(GLOB runner_subfolder_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sysid/*.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/mpc/*.cc)
-add_library(pneuma_runners result_io.cc result_reader.cc study.cc compare.cc entry_runner.cc sweep.cc progress.cc machine_info.cc
+add_library(pneuma_runners output_guard.cc result_io.cc result_reader.cc study.cc compare.cc entry_runner.cc sweep.cc progress.cc machine_info.cc
   report_runner.cc ${runner_subfolder_sources})
 add_library(pneuma::runners ALIAS pneuma_runners)
 set_target_properties(pneuma_runners PROPERTIES EXPORT_NAME runners)

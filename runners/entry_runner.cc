@@ -36,6 +36,9 @@ RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntr
   RunSummary summary;
   ResultFile existing = ReadResultFile(o.out);
   summary.warnings = existing.warnings;
+  // A killed run may have torn its last line: cut it before appending (the
+  // reader above already dropped it and said so; its entry runs again).
+  if (auto note = RepairTornTail(o.out); !note.empty()) summary.warnings.push_back(note);
   std::set<std::string> done;
   for (const auto& l : existing.lines)
     if (l.contains("key") && l["key"].is_string()) done.insert(l["key"].get<std::string>());

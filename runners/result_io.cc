@@ -2,11 +2,13 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <string>
 #include <stdexcept>
 
 namespace pneuma {
@@ -103,6 +105,52 @@ void AppendJsonLine(const std::string& path, const nlohmann::json& line) {
   }
   ::fsync(fd);
   ::close(fd);
+}
+
+std::string RepairTornTail(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT) return {};
+    throw std::runtime_error(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  }
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw std::runtime_error(fmt::format("{}: cannot stat: {}", path, std::strerror(errno)));
+  const off_t size = st.st_size;
+  if (size == 0) return {};
+  // Scan back from the end in blocks for the last newline.
+  char last = 0;
+  if (::pread(fd, &last, 1, size - 1) != 1) throw std::runtime_error(fmt::format("{}: cannot read", path));
+  if (last == '\n') return {};
+  off_t start = 0;  // start of the unterminated last line
+  char block[4096];
+  for (off_t end = size; end > 0 && start == 0;) {
+    const off_t from = end > static_cast<off_t>(sizeof block) ? end - static_cast<off_t>(sizeof block) : 0;
+    const ssize_t n = ::pread(fd, block, static_cast<size_t>(end - from), from);
+    if (n != end - from) throw std::runtime_error(fmt::format("{}: cannot read", path));
+    for (ssize_t i = n - 1; i >= 0; --i)
+      if (block[i] == '\n') {
+        start = from + i + 1;
+        break;
+      }
+    end = from;
+  }
+  std::string tail(static_cast<size_t>(size - start), '\0');
+  if (::pread(fd, tail.data(), tail.size(), start) != static_cast<ssize_t>(tail.size()))
+    throw std::runtime_error(fmt::format("{}: cannot read", path));
+  const nlohmann::json j = nlohmann::json::parse(tail, nullptr, /*allow_exceptions=*/false);
+  if (j.is_object()) {
+    if (::pwrite(fd, "\n", 1, size) != 1) throw std::runtime_error(fmt::format("{}: write failed", path));
+    ::fsync(fd);
+    return fmt::format("{}: terminated an unterminated last line", path);
+  }
+  if (::ftruncate(fd, start) != 0)
+    throw std::runtime_error(fmt::format("{}: cannot truncate the torn last line: {}", path, std::strerror(errno)));
+  ::fsync(fd);
+  return fmt::format("{}: removed a torn last line ({} bytes) before appending", path, tail.size());
 }
 
 }  // namespace pneuma

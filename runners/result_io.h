@@ -20,4 +20,12 @@ nlohmann::json FailedResultJson(const std::string& problem, const std::string& s
 /// at worst one torn last line. Throws std::runtime_error naming the file.
 void AppendJsonLine(const std::string& path, const nlohmann::json& line);
 
+/// Call before appending to a file a killed run may have left: when its last
+/// line has no newline (a torn write), that fragment is cut off, so the next
+/// appended line does not fuse with it into one more unreadable line (which
+/// would lose that entry too). A last line that is a whole JSON object and
+/// only lacks its newline gets the newline instead. Returns what was done
+/// ("" when the file was missing or ended cleanly). Throws naming the file.
+std::string RepairTornTail(const std::string& path);
+
 }  // namespace pneuma

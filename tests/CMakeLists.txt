@@ -38,3 +38,16 @@ add_test(NAME runners.experiments COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runne
 set_tests_properties(runners.experiments PROPERTIES LABELS runners TIMEOUT 600)
 add_test(NAME runners.sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/sweep_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.sweep PROPERTIES LABELS runners TIMEOUT 600)
+# Results survive SIGKILL: compare and sweep killed at seeded random points and resumed.
+add_test(NAME runners.kill_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/kill_resume_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.kill_resume PROPERTIES LABELS runners TIMEOUT 600)
+# Output files are never silently overwritten (--force replaces); params_file paths.
+add_test(NAME runners.output_guard COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/output_guard_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.output_guard PROPERTIES LABELS runners TIMEOUT 600)
+# Fault-injection soak of the control loop: rig and mpc through `pneuma relay` (~60 s; SOAK_SECONDS=N for longer).
+add_test(NAME runners.fault_soak COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/fault_soak_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.fault_soak PROPERTIES LABELS runners TIMEOUT 900)
+
+# Security of the control link through the CLI: the bind rule, a stranger's flood, FAULT rate limits.
+add_test(NAME runners.control_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/control_link_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.control_link PROPERTIES LABELS runners TIMEOUT 300)

@@ -15,6 +15,7 @@ void AddRigCommand(CLI::App& app);
 void AddExciteCommand(CLI::App& app);
 void AddSysidCommand(CLI::App& app);
 void AddMpcCommand(CLI::App& app);
+void AddRelayCommand(CLI::App& app);
 void AddExperimentCommand(CLI::App& app);
 
 }  // namespace pneuma::cli

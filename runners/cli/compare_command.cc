@@ -9,6 +9,7 @@
 #include "problems/registry.h"
 #include "runners/cli/commands.h"
 #include "runners/compare.h"
+#include "runners/output_guard.h"
 #include "runners/report_runner.h"
 #include "runners/result_reader.h"
 #include "solvers/registry.h"
@@ -61,6 +62,9 @@ void RunCompare(const CompareOptions& o) {
   run.jobs = o.jobs;
   run.progress = !o.quiet;
   ParseShard(o.shard, run.shard_index, run.shard_count);
+  // --out resumes (its documented meaning); the report directory is refused
+  // up front, before the study runs, unless --force.
+  GuardOutputDir(o.report, ReportFileNames(), o.force);
   if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
 
   std::vector<std::string> skipped;
@@ -79,6 +83,8 @@ void RunCompare(const CompareOptions& o) {
     if (l.contains("study") && l["study"].value("hash", "") == hash) mine.push_back(std::move(l));
   const auto rows = Summarize(mine, rule);
   fmt::print("{}", FormatTable(rows, rule));
+  // winner.json is derived from --out (all of this study's lines in it), so
+  // every compare run rewrites it: documented, not guarded.
   const auto dir = std::filesystem::path(o.out).parent_path();
   const std::string winner_path = (dir / "winner.json").string();
   std::ofstream(winner_path) << WinnerJson(rows, rule).dump(2) << "\n";
@@ -97,10 +103,12 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--repeat", o->repeat, "Solves per entry (default 3)");
   cmd->add_option("--jobs", o->jobs, "Entries run in parallel (threads)");
   cmd->add_option("--out", o->out, "Result lines (.jsonl), appended; finished entries are skipped on rerun");
-  cmd->add_option("--report", o->report, "Write the HTML/Markdown report into this directory");
+  cmd->add_option("--report", o->report,
+                 "Write the HTML/Markdown report into this directory (refused if it holds a report, unless --force)");
   cmd->add_option("--rule", o->rule, "Winner rule: best-cost (default) or realtime:BUDGET_MS");
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
-  cmd->add_flag("--force", o->force, "Delete an existing --out file first instead of resuming");
+  cmd->add_flag("--force", o->force,
+               "Start over: delete an existing --out file instead of resuming, and replace an existing --report");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o] { RunCompare(*o); });
 }

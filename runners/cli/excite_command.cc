@@ -1,4 +1,4 @@
-// `pneuma excite --listen udp://127.0.0.1:PORT --plan steps|sweep|random --out log.csv [plan options]`
+// `pneuma excite --listen udp://127.0.0.1:PORT --plan steps|sweep|random --out log.csv [--force] [plan options]`
 // Plays the controller's side of the wire protocol to run an identification
 // experiment through any driver (runners/sysid/excite.h); writes the log(s)
 // that `pneuma sysid` reads (runners/sysid/log_csv.h).
@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 #include "runners/sysid/excite.h"
 
 namespace pneuma::cli {
@@ -17,6 +18,7 @@ void AddExciteCommand(CLI::App& app) {
     sysid::ExciteOptions run;
     std::string plan = "steps";
     bool no_shuffle = false;
+    bool force = false;
   };
   auto o = std::make_shared<Opts>();
   sysid::ExciteOptions& r = o->run;
@@ -67,7 +69,10 @@ void AddExciteCommand(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_flag("--quiet", r.quiet, "No progress lines on stderr");
+  cmd->add_flag("--force", o->force, "Replace existing log files");
   cmd->callback([o] {
+    // Before binding the socket: a refusal must not leave a driver waiting.
+    GuardOutputFiles(sysid::ExciteOutputPaths(o->run.out, o->run.n_act), o->force);
     o->run.plan.kind = sysid::ParseExcitationKind(o->plan);
     o->run.plan.steps.shuffle = !o->no_shuffle;
     sysid::ExciteController controller(o->run);

@@ -1,10 +1,12 @@
-// `pneuma experiment mpc-vs-pidf|robustness|hand [--out DIR] [--duration S] [--solver NAME]`
+// `pneuma experiment mpc-vs-pidf|robustness|hand [--out DIR] [--duration S] [--solver NAME] [--force]`
 #include <fmt/core.h>
 #include <unistd.h>
 
 #include <climits>
+#include <filesystem>
 
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 #include "runners/mpc/experiments.h"
 
 namespace pneuma::cli {
@@ -16,7 +18,10 @@ void AddExperimentCommand(CLI::App& app) {
   cmd->add_option("--out", o->out_dir, "Directory for NAME.jsonl (default out/experiments)");
   cmd->add_option("--duration", o->duration_s, "Seconds of plant time (default: 6, 6, 60)");
   cmd->add_option("--solver", o->solver, "MPC solver backend (default boxddp)");
-  cmd->callback([o] {
+  auto force = std::make_shared<bool>(false);
+  cmd->add_flag("--force", *force, "Replace an existing DIR/NAME.jsonl (an experiment's file holds its last run)");
+  cmd->callback([o, force] {
+    GuardOutputFile((std::filesystem::path(o->out_dir) / (o->name + ".jsonl")).string(), *force);
     char self[PATH_MAX];
     const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
     if (n > 0) o->pneuma_binary.assign(self, static_cast<size_t>(n));

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   pneuma::cli::AddExciteCommand(app);
   pneuma::cli::AddSysidCommand(app);
   pneuma::cli::AddMpcCommand(app);
+  pneuma::cli::AddRelayCommand(app);
   pneuma::cli::AddExperimentCommand(app);
   try {
     app.parse(argc, argv);

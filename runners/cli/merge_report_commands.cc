@@ -1,4 +1,4 @@
-// `pneuma merge OUT shard*.jsonl [--force]` and `pneuma report RESULTS... --out DIR`.
+// `pneuma merge OUT shard*.jsonl [--force]` and `pneuma report RESULTS... --out DIR [--force]`.
 #include <fmt/core.h>
 
 #include <filesystem>
@@ -6,6 +6,7 @@
 #include <set>
 
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 #include "runners/report_runner.h"
 #include "runners/result_io.h"
 #include "runners/result_reader.h"
@@ -20,8 +21,7 @@ struct MergeOptions {
 };
 
 void RunMerge(const MergeOptions& o) {
-  if (std::filesystem::exists(o.out) && !o.force)
-    throw std::invalid_argument(fmt::format("{} exists; pass --force to replace it", o.out));
+  GuardOutputFile(o.out, o.force);
   std::set<std::string> keys;
   std::vector<nlohmann::json> merged;
   std::map<std::string, std::pair<size_t, std::set<int>>> studies;  // hash -> (n_entries, indices seen)
@@ -78,12 +78,15 @@ void AddMergeCommand(CLI::App& app) {
 void AddReportCommand(CLI::App& app) {
   auto results = std::make_shared<std::vector<std::string>>();
   auto out = std::make_shared<std::string>();
+  auto force = std::make_shared<bool>(false);
   auto* cmd = app.add_subcommand("report", "Tables and figures (HTML + Markdown) from result files");
   cmd->add_option("results", *results, "Result files (.jsonl)")->required();
   cmd->add_option("--out", *out, "Output directory")->required();
-  cmd->callback([results, out] {
+  cmd->add_flag("--force", *force, "Replace a report already in the output directory");
+  cmd->callback([results, out, force] {
     for (const auto& r : *results)
       if (!std::filesystem::exists(r)) throw std::invalid_argument(fmt::format("{}: no such file", r));
+    GuardOutputDir(*out, ReportFileNames(), *force);
     fmt::print("report: {}\n", MakeReport(*results, *out));
   });
 }

@@ -1,17 +1,24 @@
 // `pneuma mpc --solver NAME|winner:PATH --listen udp://127.0.0.1:PORT --problem FILE
-//   [--feedback 0.2] [--duration S] [--log FILE] [--controller mpc|pidf] ...`
+//   [--feedback 0.2] [--duration S] [--log FILE] [--controller mpc|pidf] [--bind HOST] ...`
+// Bind rule: --listen must be a loopback address unless --bind names the
+// address explicitly (hardware/udp.h ResolveBindAddress).
 #include <fmt/core.h>
 
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <thread>
 
+#include "hardware/udp.h"
 #include "problems/problem_file.h"
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 #include "runners/mpc/mpc_controller.h"
 #include "runners/mpc/pidf_controller.h"
+#include "runners/mpc/planner_faults.h"
 #include "runners/mpc/udp_loop.h"
 #include "solvers/registry.h"
 
@@ -24,6 +31,8 @@ void OnSignal(int) { g_stop.store(true); }
 struct MpcOptions {
   std::string solver = "boxddp";
   std::string listen;
+  std::string bind;  // empty: loopback only
+  std::string inject_planner_faults;  // test-only: KIND@START+LENGTH,...
   std::string problem;
   std::string controller = "mpc";
   double feedback = 0.2;
@@ -62,8 +71,11 @@ std::unique_ptr<Solver> ResolveSolver(const std::string& spec, const std::string
 }
 
 void RunMpc(const MpcOptions& o) {
-  if (!o.log.empty() && std::filesystem::exists(o.log) && !o.force)
-    throw std::invalid_argument(fmt::format("{} exists; pass --force to replace it", o.log));
+  GuardOutputFiles({o.log, o.summary}, o.force);
+  const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
+  std::vector<PlannerFaultWindow> planner_faults = ParsePlannerFaults(o.inject_planner_faults);
+  if (!planner_faults.empty() && o.controller != "mpc")
+    throw std::invalid_argument("--inject-planner-faults needs --controller mpc (the PIDF has no planner)");
   const ProblemConfig config = ResolveProblem(o.problem);
   std::unique_ptr<Controller> controller;
   if (o.controller == "pidf") {
@@ -86,19 +98,45 @@ void RunMpc(const MpcOptions& o) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   UdpLoopOptions lo;
-  lo.listen = o.listen;
+  lo.listen = FormatUdpUrl(listen);
   lo.duration_s = o.duration;
   lo.rate_hz = o.rate;
   lo.log_path = o.log;
   lo.synchronous_planning = o.sync;
   lo.stop = &g_stop;
-  lo.on_bound = [](int port, void*) { fmt::print(stderr, "mpc: listening on 127.0.0.1:{}\n", port); };
-  const UdpLoopSummary s = RunUdpController(*controller, lo);
-  const nlohmann::json j = s.ToJson();
+  std::string host = FormatUdpUrl(PeerAddress{listen.ip, 0});
+  host = host.substr(0, host.rfind(':'));
+  lo.on_bound = [](int port, void* h) {
+    fmt::print(stderr, "mpc: listening on {}:{}\n", *static_cast<const std::string*>(h), port);
+  };
+  lo.on_bound_ctx = &host;
+  // Test-only planner faults, played beside the loop from its start.
+  std::atomic<bool> loop_done{false};
+  std::thread injector;
+  const auto started = std::chrono::steady_clock::now().time_since_epoch();
+  if (!planner_faults.empty())
+    injector = std::thread([&] {
+      PlayPlannerFaults(static_cast<MpcController&>(*controller), planner_faults, loop_done);
+    });
+  UdpLoopSummary s;
+  try {
+    s = RunUdpController(*controller, lo);
+  } catch (...) {
+    loop_done = true;
+    if (injector.joinable()) injector.join();
+    throw;
+  }
+  loop_done = true;
+  if (injector.joinable()) injector.join();
+  nlohmann::json j = s.ToJson();
+  j["started_mono_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(started).count();
+  if (!planner_faults.empty()) j["planner_faults_injected"] = PlannerFaultsJson(planner_faults);
   fmt::print(stderr, "mpc: {} states answered, {} late, {} safe replies, reply latency p50/p99/max {:.0f}/{:.0f}/{:.0f} us, "
-             "policy lag p50/p99 {:.2f}/{:.2f} ms, planner failures {}\n",
+             "policy lag p50/p99 {:.2f}/{:.2f} ms, planner failures {}\n"
+             "mpc: {} hellos, {} dropped {}, FAULTs sent {} (suppressed {}), received {}\n",
              s.states_answered, s.late_replies, s.safe_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max,
-             s.lag_ms_p50, s.lag_ms_p99, s.planner_failures);
+             s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
+             s.faults_suppressed, s.faults_received);
   std::cout << j.dump() << std::endl;
   if (!o.summary.empty()) std::ofstream(o.summary) << j.dump(2) << "\n";
 }
@@ -109,7 +147,14 @@ void AddMpcCommand(CLI::App& app) {
   auto o = std::make_shared<MpcOptions>();
   auto* cmd = app.add_subcommand("mpc", "Run a controller (MPC or the PIDF baseline) for a driver over UDP");
   cmd->add_option("--solver", o->solver, "Solver backend, or winner:PATH (a compare run's winner.json)");
-  cmd->add_option("--listen", o->listen, "Address to bind, udp://127.0.0.1:PORT")->required();
+  cmd->add_option("--listen", o->listen,
+                  "Address to bind, udp://127.0.0.1:PORT (loopback unless --bind names another address)")
+      ->required();
+  cmd->add_option("--bind", o->bind,
+                  "Bind this IPv4 address instead of loopback (e.g. 0.0.0.0); then --listen may be udp://:PORT");
+  cmd->add_option("--inject-planner-faults", o->inject_planner_faults,
+                  "TEST ONLY: make the planner throw or return NaN in windows KIND@START+LENGTH[,...] "
+                  "(KIND throw|nan, seconds after start), e.g. throw@10+0.3,nan@20+1");
   cmd->add_option("--problem", o->problem, "Shipped problem or YAML problem file")->required();
   cmd->add_option("--controller", o->controller, "mpc (default) or pidf");
   cmd->add_option("--feedback", o->feedback, "Scale of the feedback gains, 0..1 (default 0.2)");
@@ -122,7 +167,7 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--summary", o->summary, "Write the end-of-run summary JSON here");
   cmd->add_option("--set", o->sets, "Solver setting key=value (repeatable)");
   cmd->add_flag("--sync", o->sync, "Plan inline before each reply (for a lockstep driver)");
-  cmd->add_flag("--force", o->force, "Replace an existing --log file");
+  cmd->add_flag("--force", o->force, "Replace existing --log and --summary files");
   cmd->add_option("--kp", o->pidf.kp, "PIDF proportional gain [V/MPa]");
   cmd->add_option("--ki", o->pidf.ki, "PIDF integral gain [V/(MPa s)]");
   cmd->add_option("--kd", o->pidf.kd, "PIDF derivative gain [V s/MPa]");

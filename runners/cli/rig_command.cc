@@ -1,6 +1,6 @@
 // `pneuma rig --controller udp://127.0.0.1:PORT [--n-act 40] [--rate 200] [--lockstep]
 //   [--config rig.yaml] [--mode hand|chamber] [--duration S] [--ticks N] [--log DIR]
-//   [--seed N] [--bind udp://127.0.0.1:0] [--summary FILE]`
+//   [--seed N] [--bind udp://127.0.0.1:0] [--summary FILE] [--force]`
 // The simulated rig as the driver end of the wire protocol (hardware/rig_process.h).
 // Precedence: built-in defaults < --config file < the flags given here.
 #include <fmt/core.h>
@@ -8,10 +8,12 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "hardware/rig_config.h"
 #include "hardware/rig_process.h"
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 
 namespace pneuma::cli {
 namespace {
@@ -32,6 +34,7 @@ struct RigCliOptions {
   double hello_timeout_s = 10.0;
   double tick_timeout_s = 1.0;
   bool quiet = false;
+  bool force = false;  // replace existing --log / --summary files
   // Which flags were given (they override the config file).
   CLI::Option* n_act_opt = nullptr;
   CLI::Option* rate_opt = nullptr;
@@ -51,6 +54,12 @@ void RunRigCommand(const RigCliOptions& o) {
   if (auto why = r.config.Explain(); !why.empty())
     throw std::invalid_argument(fmt::format("rig: {}{}", why,
                                             o.config_path.empty() ? "" : " (after applying " + o.config_path + ")"));
+  if (!o.log_dir.empty()) {  // the files RigLog writes: DIR/actuator_XX.csv
+    std::vector<std::string> logs;
+    for (int i = 0; i < r.config.n_act; ++i) logs.push_back(fmt::format("actuator_{:02d}.csv", i));
+    GuardOutputDir(o.log_dir, logs, o.force);
+  }
+  GuardOutputFile(o.summary_path, o.force);
   r.lockstep = o.lockstep;
   r.duration_s = o.duration_s;
   r.ticks = o.ticks;
@@ -96,6 +105,7 @@ void AddRigCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No start line and no summary on stderr");
+  cmd->add_flag("--force", o->force, "Replace existing --log and --summary files");
   cmd->callback([o] { RunRigCommand(*o); });
 }
 

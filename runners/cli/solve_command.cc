@@ -47,7 +47,10 @@ void RunSolve(const SolveOptions& o) {
     }
   }
   std::cout << line.dump() << std::endl;
-  if (!o.out.empty()) AppendJsonLine(o.out, line);
+  if (!o.out.empty()) {  // appends (documented): never overwrites, and never fuses with a torn last line
+    if (auto note = RepairTornTail(o.out); !note.empty()) fmt::print(stderr, "solve: warning: {}\n", note);
+    AppendJsonLine(o.out, line);
+  }
 }
 
 }  // namespace

@@ -5,8 +5,11 @@
 
 #include <climits>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 #include "runners/report_runner.h"
 #include "runners/sweep.h"
 
@@ -19,6 +22,12 @@ struct SweepOptions {
   bool force = false, quiet = false;
 };
 
+// The files EmitSlurm (runners/sweep.h) writes into --emit-slurm DIR.
+const std::vector<std::string>& SlurmFileNames() {
+  static const std::vector<std::string> names = {"sweep_array.sbatch", "merge.sbatch", "submit.sh"};
+  return names;
+}
+
 std::string SelfPath() {
   char self[PATH_MAX];
   const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
@@ -29,6 +38,7 @@ void RunSweepCommand(const SweepOptions& o) {
   SweepSpec spec = LoadSweepFile(o.study);
   if (!o.latency.empty()) spec.latency = o.latency;
   if (!o.emit_slurm.empty()) {
+    GuardOutputDir(o.emit_slurm, SlurmFileNames(), o.force);
     fmt::print("slurm: submit with {}\n", EmitSlurm(spec, o.study, o.emit_slurm, o.shards, SelfPath()));
     return;
   }
@@ -38,6 +48,7 @@ void RunSweepCommand(const SweepOptions& o) {
   run.progress = !o.quiet;
   ParseShard(o.shard, run.shard_index, run.shard_count);
   if (o.jobs < 1) throw std::invalid_argument("--jobs: expected >= 1");
+  GuardOutputDir(o.report, ReportFileNames(), o.force);  // --out resumes; the report is refused up front
   if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
   const auto entries = EnumerateSweep(spec);
   const RunSummary s = RunSweep(spec, entries, run);
@@ -60,7 +71,8 @@ void AddSweepCommand(CLI::App& app) {
   cmd->add_option("--report", o->report, "Write the report into this directory");
   cmd->add_option("--emit-slurm", o->emit_slurm, "Write a Slurm array job + merge job into DIR instead of running");
   cmd->add_option("--shards", o->shards, "Shards of the Slurm array (default 3)");
-  cmd->add_flag("--force", o->force, "Delete an existing --out file first");
+  cmd->add_flag("--force", o->force,
+               "Start over: delete an existing --out file, and replace an existing --report or --emit-slurm scripts");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o] { RunSweepCommand(*o); });
 }

@@ -1,4 +1,4 @@
-// `pneuma sysid LOG.csv... --model thinplate|parametric [--holdout 0.3] --out params.yaml [--report DIR]`
+// `pneuma sysid LOG.csv... --model thinplate|parametric [--holdout 0.3] --out params.yaml [--report DIR] [--force]`
 // Fits the thin-plate port areas / Gompertz shapes or the parametric model to
 // identification logs (runners/sysid/sysid_run.h), validates on the held-out
 // tails and writes a file a problem can load (runners/sysid/params_output.h).
@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "runners/cli/commands.h"
+#include "runners/output_guard.h"
 #include "runners/sysid/sysid_run.h"
 
 namespace pneuma::cli {
@@ -19,6 +20,7 @@ void AddSysidCommand(CLI::App& app) {
     bool quiet = false;
     bool no_refine = false;
     bool no_script = false;
+    bool force = false;
     std::string input_delay = "0";
   };
   auto o = std::make_shared<Opts>();
@@ -59,7 +61,11 @@ void AddSysidCommand(CLI::App& app) {
   cmd->add_flag("--no-refine", o->no_refine, "Skip the final joint refinement on the multi-step error");
   cmd->add_flag("--no-figures", o->no_script, "With --report: write the data files only, not the figures");
   cmd->add_flag("--quiet", o->quiet, "Print only the output path");
+  cmd->add_flag("--force", o->force, "Replace an existing --out file and --report directory contents");
   cmd->callback([o] {
+    // Refused before the (long) fit, not after it.
+    GuardOutputFile(o->run.out, o->force);
+    GuardOutputDir(o->run.report_dir, {"fit.json", "index.html", "report.md"}, o->force);
     o->run.model = sysid::ParseSysidModel(o->model);
     if (o->input_delay == "auto") {
       o->run.auto_input_delay = true;

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "hardware/protocol_session.h"
+#include "hardware/rate_limiter.h"
 #include "hardware/udp.h"
 #include "hardware/wire_protocol.h"
 
@@ -31,7 +32,17 @@ struct TickRecord {
   uint16_t flags;
   float t, reply_us, policy_age_ms, plan_ms;
   uint32_t iterations;
+  uint64_t received_ns;  // steady clock (CLOCK_MONOTONIC): lines the log up with other processes
 };
+
+nlohmann::json DropsJson(const SessionCounters& c) {
+  nlohmann::json malformed = nlohmann::json::object();
+  for (size_t r = 1; r < kDecodeResultCount; ++r)
+    malformed[DecodeResultName(static_cast<DecodeResult>(r))] = c.malformed[r];
+  return {{"malformed", malformed},         {"wrong_type", c.wrong_type},
+          {"no_run", c.no_run},             {"other_peer", c.other_peer},
+          {"faults_other_peer", c.faults_other_peer}, {"wrong_n_act", c.wrong_n_act}};
+}
 
 }  // namespace
 
@@ -44,7 +55,22 @@ nlohmann::json UdpLoopSummary::ToJson() const {
           {"reply_us_p50", reply_us_p50},       {"reply_us_p99", reply_us_p99},
           {"reply_us_max", reply_us_max},       {"policy_lag_ms_p50", lag_ms_p50},
           {"policy_lag_ms_p99", lag_ms_p99},    {"rmse_kPa", rmse_kPa},
-          {"max_error_kPa", max_error_kPa}};
+          {"max_error_kPa", max_error_kPa},
+          {"states", {{"newer", states_newer}, {"duplicate", states_duplicate}, {"older", states_older}}},
+          {"past_horizon_replies", past_horizon_replies},
+          {"bad_sensor_replies", bad_sensor_replies},
+          {"drops", drops},
+          {"oversized", oversized},
+          {"hellos_rejected", hellos_rejected},
+          {"bad_sensor_episodes", bad_sensor_episodes},
+          {"planner_failure_episodes", planner_failure_episodes},
+          {"faults",
+           {{"sent", {{"1", faults_sent_by_code[1]}, {"2", faults_sent_by_code[2]}, {"4", faults_sent_by_code[4]}}},
+            {"suppressed", faults_suppressed},
+            {"received",
+             {{"1", faults_received_by_code[1]}, {"2", faults_received_by_code[2]},
+              {"3", faults_received_by_code[3]}, {"4", faults_received_by_code[4]},
+              {"other", faults_received_by_code[0]}}}}}};
 }
 
 UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
@@ -79,6 +105,12 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   bool have_peer = false;
   uint32_t last_seq = 0;
   uint64_t started_ns = 0;
+  // Planner failure episodes (FAULT 2): from the first failed plan to the
+  // next good one, seen through the planner's counters.
+  RateLimiter planner_faults(o.planner_fault_interval_ns);
+  uint64_t seen_failures = 0, seen_successes = 0;
+  bool planner_failing = false;
+  FaultMessage planner_fault;
   if (!o.synchronous_planning) c.StartPlanner();
   for (;;) {
     if (o.stop && o.stop->load()) break;
@@ -88,6 +120,7 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
         (session.plant_time() >= o.duration_s || NowNs() - started_ns > (o.duration_s + 10.0) * 1e9))
       break;
     const UdpRecvResult rr = socket.RecvFrom(in, sizeof in, 20000);
+    if (rr.status == UdpStatus::kTruncated) ++summary.oversized;  // bigger than any protocol datagram
     if (rr.status != UdpStatus::kOk) continue;
     const uint64_t t_recv = NowNs();
     const SessionAction action = session.Handle(in, rr.size, rr.from, static_cast<int64_t>(t_recv));
@@ -96,7 +129,11 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       ++summary.hellos;
       if (!started_ns) started_ns = t_recv;
     }
-    if (action.fault_received) ++summary.faults_received;
+    if (action.fault_received) {
+      ++summary.faults_received;
+      const uint32_t code = session.last_fault_received().code;
+      ++summary.faults_received_by_code[code >= 1 && code <= 4 ? code : 0];
+    }
     if (action.reply == SessionReply::kHello) {
       const size_t len = EncodeHello(action.hello, out, sizeof out);
       if (len) socket.SendTo(out, len, action.to);
@@ -130,6 +167,8 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       const double latency_us = (NowNs() - t_recv) * 1e-3;
       ++summary.states_answered;
       if (r.flags & kReplySafe) ++summary.safe_replies;
+      if (r.flags & kReplyPastHorizon) ++summary.past_horizon_replies;
+      if (action.safe_mask != 0) ++summary.bad_sensor_replies;
       if (latency_us > period_us) ++summary.late_replies;
       if (reply_us.size() < reply_us.capacity()) reply_us.push_back(latency_us);
       if (r.first_use_of_policy && lag_ms.size() < lag_ms.capacity()) lag_ms.push_back(r.policy_lag_ns * 1e-6);
@@ -151,7 +190,7 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
           const PlannerStats ps = c.planner_stats();
           ticks.push_back({sample.seq, cmd.header.flags, static_cast<float>(sample.t), static_cast<float>(latency_us),
                            static_cast<float>(r.policy_age_ns * 1e-6), static_cast<float>(ps.last_plan_s * 1e3),
-                           static_cast<uint32_t>(ps.last_iterations)});
+                           static_cast<uint32_t>(ps.last_iterations), t_recv});
           for (int a = 0; a < n; ++a) {
             tick_p.push_back(static_cast<float>(sample.p[a] * 1e-3));
             tick_u.push_back(static_cast<float>(u[a]));
@@ -164,7 +203,32 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       const size_t len = EncodeFault(action.fault, out, sizeof out);
       if (len) socket.SendTo(out, len, action.to);
       ++summary.faults_sent;
+      ++summary.faults_sent_by_code[action.fault.code <= 4 ? action.fault.code : 0];
     }
+    // FAULT 2 once per planner failure episode (rate-limited), to the run's
+    // peer. Failures and successes between two datagrams: a success seen
+    // ends the episode, so the newest outcome is assumed good.
+    const PlannerStats ps = c.planner_stats();
+    const uint64_t successes = ps.plans >= ps.failures ? ps.plans - ps.failures : 0;
+    const bool failed = ps.failures > seen_failures, succeeded = successes > seen_successes;
+    seen_failures = std::max(seen_failures, ps.failures);
+    seen_successes = std::max(seen_successes, successes);
+    if (failed && !planner_failing) {
+      ++summary.planner_failure_episodes;
+      if (session.in_run() && planner_faults.Allow(static_cast<int64_t>(t_recv))) {
+        planner_fault = MakeFault(kFaultPlannerFailure, session.latest_state().header.seq,
+                                  static_cast<uint16_t>(n), session.latest_state().header.t_ns,
+                                  "planner failure: the last good policy is used until its horizon, then safe values");
+        const size_t len = EncodeFault(planner_fault, out, sizeof out);
+        if (len) socket.SendTo(out, len, session.peer());
+        ++summary.faults_sent;
+        ++summary.faults_sent_by_code[2];
+      } else {
+        ++summary.faults_suppressed;
+      }
+    }
+    if (failed) planner_failing = true;
+    if (succeeded) planner_failing = false;
   }
   c.StopPlanner();
   // Shutdown: one last COMMAND with every valve at its safe value.
@@ -182,7 +246,16 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   summary.plans = ps.plans;
   summary.planner_failures = ps.failures;
   summary.planner_overruns = ps.overruns;
-  summary.dropped = session.counters().Dropped();
+  const SessionCounters& sc = session.counters();
+  summary.dropped = sc.Dropped() + summary.oversized;
+  summary.drops = DropsJson(sc);
+  summary.states_newer = sc.states_newer;
+  summary.states_duplicate = sc.states_duplicate;
+  summary.states_older = sc.states_older;
+  summary.hellos_rejected = sc.hellos_rejected;
+  summary.bad_sensor_episodes = sc.bad_sensor_episodes;
+  summary.faults_suppressed +=
+      sc.protocol_faults_suppressed + sc.hello_faults_suppressed + sc.bad_sensor_faults_suppressed;
   summary.reply_us_p50 = Percentile(reply_us, 0.5);
   summary.reply_us_p99 = Percentile(reply_us, 0.99);
   summary.reply_us_max = reply_us.empty() ? 0 : reply_us.back();
@@ -200,7 +273,7 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       nlohmann::json j = {{"seq", tr.seq},           {"t", tr.t},
                           {"reply_us", tr.reply_us}, {"policy_age_ms", tr.policy_age_ms},
                           {"plan_ms", tr.plan_ms},   {"iterations", tr.iterations},
-                          {"flags", tr.flags}};
+                          {"flags", tr.flags},       {"mono_ns", tr.received_ns}};
       std::vector<float> p(tick_p.begin() + i * n, tick_p.begin() + (i + 1) * n);
       std::vector<float> uu(tick_u.begin() + i * n, tick_u.begin() + (i + 1) * n);
       std::vector<float> pd(tick_pdes.begin() + i * n, tick_pdes.begin() + (i + 1) * n);

@@ -1,7 +1,9 @@
 #pragma once
 // The controller's side of the wire protocol over UDP: answer every STATE at
 // once from the current policy, feed the planner, keep the valves safe.
+#include <array>
 #include <atomic>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,8 @@ struct UdpLoopOptions {
   std::string log_path;         ///< per-tick JSONL log (written at the end)
   bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
   const std::atomic<bool>* stop = nullptr;
+  /// Minimum gap between two FAULT 2 (planner failure) messages [ns].
+  int64_t planner_fault_interval_ns = 1000000000;
   /// Called once bound, with the actual port (tests bind port 0).
   void (*on_bound)(int port, void* ctx) = nullptr;
   void* on_bound_ctx = nullptr;
@@ -27,6 +31,18 @@ struct UdpLoopOptions {
 struct UdpLoopSummary {
   uint64_t states_answered = 0, hellos = 0, dropped = 0, faults_sent = 0, faults_received = 0;
   uint64_t safe_replies = 0, late_replies = 0, planner_failures = 0, plans = 0, planner_overruns = 0;
+  // Every fault the controller saw, by kind (ToJson: "drops" and "faults").
+  uint64_t states_newer = 0, states_duplicate = 0, states_older = 0;
+  uint64_t past_horizon_replies = 0;   ///< the policy ran out: safe values, flag bit 1
+  uint64_t bad_sensor_replies = 0;     ///< replies with at least one actuator vented for bad sensors
+  uint64_t oversized = 0;              ///< datagrams larger than any protocol message (dropped)
+  uint64_t hellos_rejected = 0;
+  uint64_t bad_sensor_episodes = 0;
+  uint64_t planner_failure_episodes = 0;  ///< from a failed plan to the next good one
+  std::array<uint64_t, 5> faults_received_by_code{};  ///< [1..4]; [0] other codes
+  std::array<uint64_t, 5> faults_sent_by_code{};      ///< [1] FAULT 1, [2] FAULT 2, [4] FAULT 4
+  uint64_t faults_suppressed = 0;      ///< held back by the rate limits (every kind)
+  nlohmann::json drops = nlohmann::json::object();  ///< the session's drop counters by reason
   double reply_us_p50 = 0, reply_us_p99 = 0, reply_us_max = 0;
   double lag_ms_p50 = 0, lag_ms_p99 = 0;
   std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator

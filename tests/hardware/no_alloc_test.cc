@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <new>
 #include <vector>
 
@@ -86,6 +87,47 @@ TEST(NoAlloc, ReplyPathDoesNotAllocate) {
   EXPECT_EQ(g_allocations, 0);
   EXPECT_EQ(replies, 200);
   EXPECT_GT(session.counters().bad_sensor_episodes, 0u);
+}
+
+// Nothing is sized from a packet field beyond the protocol's caps: sealed
+// datagrams whose n_act, payload_len and reason_len claim the maximum of
+// their field types are rejected without allocating, from the run's peer
+// and from strangers, and so are FAULTs, which are never answered.
+TEST(NoAlloc, HostileFieldsAreRejectedWithoutAllocating) {
+  ProtocolSession session(SessionSettings{});
+  const PeerAddress peer{kLoopbackIp, 40000}, stranger{kLoopbackIp, 40001};
+  HelloMessage hello;
+  const std::vector<std::uint8_t> hello_bytes = Encoded(hello);
+  session.Handle(hello_bytes.data(), hello_bytes.size(), peer, 0);
+  std::uint8_t d[kMaxDatagramSize + 64] = {};
+  auto put16 = [&](int at, std::uint16_t v) { d[at] = v & 0xFF; d[at + 1] = v >> 8; };
+  auto put32 = [&](int at, std::uint32_t v) { for (int i = 0; i < 4; ++i) d[at + i] = (v >> (8 * i)) & 0xFF; };
+  g_allocations = 0;
+  g_counting = true;
+  std::uint64_t answered = 0;
+  for (int type = 1; type <= 4; ++type) {
+    for (int field = 0; field < 3; ++field) {
+      std::memset(d, 0, sizeof d);
+      put32(0, kWireMagic);
+      put16(4, kWireVersion);
+      put16(6, static_cast<std::uint16_t>(type));
+      put16(12, field == 0 ? 0xFFFF : 1);                 // n_act
+      put32(24, field == 1 ? 0xFFFFFFFFu : 6 + 0xFFFF);   // payload_len
+      put16(kHeaderSize + 4, 0xFFFF);                      // a FAULT's reason_len
+      for (std::size_t size : {kHeaderSize + 6, sizeof d}) {
+        WriteDatagramCrc(d, size);
+        for (PeerAddress from : {peer, stranger}) {
+          const SessionAction a = session.Handle(d, size, from, type * 10 + field);
+          answered += a.reply != SessionReply::kNone;
+          EXPECT_EQ(a.drop, DropReason::kMalformed);
+        }
+      }
+    }
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_EQ(answered, 0u);
+  EXPECT_EQ(session.counters().Dropped(), 48u);
 }
 
 }  // namespace

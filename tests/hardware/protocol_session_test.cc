@@ -113,8 +113,13 @@ TEST_F(SessionTest, HelloWithWrongNActIsAnsweredByFault4AndKeepsTheRun) {
   EXPECT_EQ(a.fault.header.seq, 9u);
   EXPECT_NE(a.fault.Reason().find("expects 3"), std::string_view::npos) << a.fault.Reason();
   EXPECT_EQ(session_.counters().hellos_rejected, 1u);
-  // Not rate-limited: every such HELLO is answered.
-  EXPECT_TRUE(Send(HelloBytes(10, 0, 1), kStranger).send_fault);
+  // Rate-limited on its own limiter: a second rejection within a second is
+  // held back (counted), the next one after a second is sent.
+  EXPECT_FALSE(Send(HelloBytes(10, 0, 1), kStranger).send_fault);
+  EXPECT_EQ(session_.counters().hello_faults_suppressed, 1u);
+  now_ns_ += kSecond;
+  EXPECT_TRUE(Send(HelloBytes(11, 0, 1), kStranger).send_fault);
+  EXPECT_EQ(session_.counters().hellos_rejected, 3u);
   // The running run is untouched.
   EXPECT_EQ(session_.peer(), kDriver);
   EXPECT_EQ(Send(StateBytes(11, 2000)).reply, SessionReply::kCommand);
@@ -269,7 +274,9 @@ TEST_F(SessionTest, BadSensorEpisodeEmitsFault1OncePerActuator) {
   EXPECT_EQ(a.fault.header.seq, 1u);
   EXPECT_NE(a.fault.Reason().find(" 1"), std::string_view::npos) << a.fault.Reason();
 
-  // Same episode continues (actuator 1 still bad), actuator 2 starts one.
+  // Same episode continues (actuator 1 still bad), actuator 2 starts one
+  // (a second later: FAULT 1 is rate-limited, see Fault1IsRateLimited...).
+  now_ns_ += kSecond;
   s = GoodState(2, 0);
   s.valid[1] = false;
   s.p[2] = -1.0;
@@ -297,6 +304,7 @@ TEST_F(SessionTest, BadSensorEpisodeEmitsFault1OncePerActuator) {
   EXPECT_FALSE(a.send_fault);
 
   // Bad again: a new episode, a new FAULT.
+  now_ns_ += kSecond;
   s.header.seq = 5;
   s.p[2] = 2e5;
   a = Send(Encode(s));
@@ -371,6 +379,96 @@ TEST_F(SessionTest, DropFault4IsRateLimitedToOnePerSecond) {
   EXPECT_EQ(session_.counters().protocol_faults_suppressed, 11u);
   EXPECT_EQ(session_.counters().no_run, 11u);
   EXPECT_EQ(session_.counters().malformed[static_cast<int>(DecodeResult::kTooShort)], 2u);
+}
+
+TEST_F(SessionTest, Fault1IsRateLimitedAndHeldBackEpisodesAreReportedLater) {
+  Send(HelloBytes(1, 0));
+  // A sensor flapping every tick: one FAULT 1 per second, not one per episode.
+  std::uint32_t seq = 1;
+  int faults = 0;
+  for (int i = 0; i < 100; ++i) {
+    StateMessage s = GoodState(seq++, 0);
+    s.valid[0] = i % 2 != 0;
+    now_ns_ += kSecond / 200 - 1000;  // 200 Hz
+    faults += Send(Encode(s)).send_fault;
+  }
+  EXPECT_EQ(session_.counters().bad_sensor_episodes, 50u);
+  EXPECT_EQ(faults, 1);  // 0.5 s: the first episode only
+  EXPECT_EQ(session_.counters().bad_sensor_faults_sent, 1u);
+  EXPECT_EQ(session_.counters().bad_sensor_faults_suppressed, 49u);
+
+  // An episode held back that lasts is reported once the limit allows,
+  // naming its actuator; one that ended by then is not (the COMMAND flags
+  // carried it).
+  now_ns_ += kSecond;
+  StateMessage s = GoodState(seq++, 0);
+  s.p[1] = -1.0;
+  ASSERT_TRUE(Send(Encode(s)).send_fault);  // actuator 1, at once
+  s = GoodState(seq++, 0);
+  s.p[1] = -1.0;
+  s.p[2] = std::numeric_limits<double>::quiet_NaN();  // actuator 2 starts, held back
+  EXPECT_FALSE(Send(Encode(s)).send_fault);
+  now_ns_ += kSecond;
+  s.header.seq = seq++;
+  const SessionAction a = Send(Encode(s));  // still bad, limit open: reported now
+  ASSERT_TRUE(a.send_fault);
+  EXPECT_NE(a.fault.Reason().find(" 2"), std::string_view::npos) << a.fault.Reason();
+  EXPECT_EQ(a.fault.Reason().find(" 1"), std::string_view::npos) << a.fault.Reason();
+  EXPECT_EQ(a.safe_mask, 0b110u);
+}
+
+TEST_F(SessionTest, FaultsAreNeverAnsweredAndOnlyThePeersCount) {
+  // Before any run, and from a stranger during one: ignored, counted, no reply.
+  const FaultMessage f = MakeFault(kFaultWatchdog, 3, kNAct, 0, "watchdog");
+  Bytes b(kMaxDatagramSize);
+  b.resize(EncodeFault(f, b.data(), b.size()));
+  SessionAction a = Send(b);
+  EXPECT_FALSE(a.fault_received);
+  EXPECT_FALSE(a.send_fault);
+  EXPECT_EQ(a.drop, DropReason::kOtherPeer);
+  Send(HelloBytes(1, 0));
+  a = Send(b, kStranger);
+  EXPECT_FALSE(a.fault_received);
+  EXPECT_FALSE(a.send_fault);
+  EXPECT_EQ(session_.counters().faults_other_peer, 2u);
+  EXPECT_EQ(session_.counters().faults_received, 0u);
+  // The peer's FAULT with a wrong n_act is dropped, but not answered either
+  // (a FAULT for a FAULT could ping-pong between two ends).
+  const FaultMessage g = MakeFault(kFaultWatchdog, 3, kNAct + 1, 0, "watchdog");
+  Bytes c(kMaxDatagramSize);
+  c.resize(EncodeFault(g, c.data(), c.size()));
+  a = Send(c);
+  EXPECT_EQ(a.drop, DropReason::kWrongNAct);
+  EXPECT_FALSE(a.send_fault);
+  EXPECT_EQ(session_.counters().protocol_faults_sent, 0u);
+  // The peer's own FAULT counts.
+  EXPECT_TRUE(Send(b).fault_received);
+  EXPECT_EQ(session_.counters().faults_received, 1u);
+  EXPECT_EQ(session_.counters().Dropped(), 3u);
+}
+
+TEST_F(SessionTest, StrangersStatesNeverChangeTheRun) {
+  Send(HelloBytes(1, 0));
+  Send(StateBytes(5, 1000));
+  // A stranger replays newer STATEs with other readings: dropped, counted,
+  // no COMMAND (at most the rate-limited FAULT 4), and the run's state and
+  // time stay the peer's.
+  StateMessage forged = GoodState(500, 9000000000ull);
+  forged.p[0] = 5e5;
+  int faults = 0;
+  for (int i = 0; i < 50; ++i) {
+    const SessionAction a = Send(Encode(forged), kStranger);
+    EXPECT_EQ(a.reply, SessionReply::kNone);
+    EXPECT_EQ(a.drop, DropReason::kOtherPeer);
+    faults += a.send_fault;
+  }
+  EXPECT_EQ(faults, 1);
+  EXPECT_EQ(session_.counters().other_peer, 50u);
+  EXPECT_EQ(session_.latest_state().header.seq, 5u);
+  EXPECT_DOUBLE_EQ(session_.plant_time(), 1e-6);
+  const SessionAction a = Send(StateBytes(6, 2000));
+  EXPECT_EQ(a.reply, SessionReply::kCommand);
+  EXPECT_TRUE(a.state_advanced);  // 6 is newer than the peer's 5 (the stranger's 500 never counted)
 }
 
 TEST_F(SessionTest, FaultFromDriverIsRecordedNotAnswered) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstring>
 #include <random>
@@ -260,6 +261,36 @@ TEST(RigProcess, SafeModeEndsWithTheNextValidCommand) {
     EXPECT_EQ((seen.flags[k] & kStateFlagSafeMode) != 0, k >= 8 && k <= 10) << "STATE " << k;
   EXPECT_EQ(summary.watchdog_trips, 1u);
   EXPECT_EQ(summary.missed_ticks, 5u);
+}
+
+TEST(RigProcess, WatchdogFaultsAreRateLimitedButEveryTripVents) {
+  FakeController controller;
+  RigOptions o = LockstepOptions(controller);
+  o.ticks = 60;
+  o.tick_timeout_s = 0.01;
+  o.watchdog_fault_interval_s = 3600.0;  // one FAULT 3 for the whole run
+  std::atomic<bool> done{false};
+  RigSummary summary;
+  int code = -1;
+  std::thread rig([&] {
+    code = RunRig(o, &summary);
+    done.store(true);
+  });
+  // A flapping link: one answered tick in five, so the watchdog trips again and again.
+  const auto seen = controller.Serve(done, [](std::uint32_t seq) { return seq % 5 == 0; });
+  rig.join();
+  ASSERT_EQ(code, kRigExitOk);
+  EXPECT_GE(summary.watchdog_trips, 10u);
+  EXPECT_EQ(summary.watchdog_faults_sent, 1u);
+  EXPECT_EQ(summary.watchdog_faults_sent + summary.watchdog_faults_suppressed, summary.watchdog_trips);
+  EXPECT_EQ(std::count(seen.fault_codes.begin(), seen.fault_codes.end(), kFaultWatchdog), 1);
+  // Each trip vents: the 4th and 5th tick of every silent run of four.
+  EXPECT_GE(summary.vented_ticks, summary.watchdog_trips);
+  // The garbage the fake controller sends is counted by reason.
+  EXPECT_GT(summary.decode_errors_by_reason[static_cast<int>(DecodeResult::kBadCrc)], 0u);
+  std::uint64_t by_reason = 0;
+  for (auto n : summary.decode_errors_by_reason) by_reason += n;
+  EXPECT_EQ(by_reason + summary.oversized, summary.decode_errors);
 }
 
 TEST(RigProcess, NActMismatchIsAClearErrorWithExitTwo) {

@@ -1,0 +1,238 @@
+#!/usr/bin/env bash
+# Fault-injection soak of the control loop (issue 8): `pneuma rig` and
+# `pneuma mpc` as two processes over UDP on loopback, through `pneuma relay`
+# injecting faults, for SOAK_SECONDS (default 60) of wall time:
+#
+#   0 ......... 2 s      clean start
+#   2 s ... 0.7 T        relay faults: 10 % loss each way, 2 % duplicates,
+#                        2 % reordering, 2 % corrupted datagrams (flipped byte,
+#                        broken magic, truncation), 1 % STATE copies from a
+#                        foreign address, a 60 ms delay spike of 30 ms (6 ticks,
+#                        past the rig's 3-tick watchdog) every ~5 s, a 100 ms
+#                        burst of bad sensor data every ~2 s (NaN, inf, <= 0,
+#                        valid = 0, bad supply, out of range, bad valid byte)
+#   0.2 T (+20 s ...)    the planner throws for 0.3 s, 6 s later returns NaN
+#                        for 1 s (longer than the 0.5 s horizon: the policy
+#                        runs out); repeated every 20 s inside the fault phase
+#   0.4 T                the rig is killed (SIGKILL) and a new one started
+#   0.7 T - 0.3 s        blackout: every datagram lost, the rig vents
+#   0.7 T ... T          no faults: tracking must recover
+#
+# Asserted: the controller never crashes (clean exit on SIGTERM); every valid
+# STATE it received answered (relay's view) and <= 2 % later than the tick
+# (controller's view); every COMMAND finite and within [-2, 2] V; every STATE
+# made bad answered with the safe value on its bad actuators; the rig vents on
+# its watchdog; tracking recovers within RECOVERY_BOUND_S after the faults
+# stop; every fault injected shows up in the counters of the summaries.
+#
+# usage: fault_soak_test.sh PNEUMA   (env SOAK_SECONDS=600 for a longer run)
+set -euo pipefail
+PNEUMA=${1:?usage: fault_soak_test.sh PNEUMA}
+T=${SOAK_SECONDS:-60}
+RECOVERY_BOUND_S=${RECOVERY_BOUND_S:-2}
+SEED=${SOAK_SEED:-7}
+DIR=$(mktemp -d /tmp/pneuma_soak_XXXXXX)
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  if [[ "${KEEP_SOAK_DIR:-0}" != 1 ]]; then rm -rf "$DIR"; else echo "soak: kept $DIR"; fi
+}
+trap cleanup EXIT
+
+awk_t() { awk -v t="$T" "BEGIN { printf \"%.3f\", $1 }"; }
+FAULTS_UNTIL=$(awk_t "0.7 * t")
+KILL_AT=$(awk_t "0.4 * t")
+# Planner faults: from 0.2 T every 20 s a 0.3 s throw and, 6 s later, a 1 s
+# NaN (longer than the 0.5 s horizon), while inside the fault phase.
+PLANNER_FAULTS=$(awk -v t="$T" 'BEGIN { sep = ""
+  for (s = 0.2 * t; s + 7 < 0.7 * t - 1; s += 20) { printf "%sthrow@%.3f+0.3,nan@%.3f+1", sep, s, s + 6; sep = "," } }')
+RIG2_S=$(awk_t "0.6 * t")
+
+BASE=$((20000 + (RANDOM % 20000)))
+MPC_PORT=$BASE
+RELAY_PORT=$((BASE + 1))
+
+# Four independent chambers (the hand-40 problem cut to 4 actuators): cheap
+# enough for a loaded 2-core machine, and more than one actuator per message.
+cat > "$DIR/hand4.yaml" <<EOF
+problem: hand-40
+hand: {n_act: 4, seed: 4}
+EOF
+
+start=$(date +%s.%N)
+"$PNEUMA" mpc --listen "udp://127.0.0.1:$MPC_PORT" --problem "$DIR/hand4.yaml" --rate 200 \
+  --summary "$DIR/mpc.json" --log "$DIR/mpc.jsonl" \
+  --inject-planner-faults "$PLANNER_FAULTS" >/dev/null 2>"$DIR/mpc.err" &
+MPC=$!
+PIDS+=("$MPC")
+"$PNEUMA" relay --listen "udp://127.0.0.1:$RELAY_PORT" --to "udp://127.0.0.1:$MPC_PORT" --rate 200 \
+  --loss 0.1 --duplicate 0.02 --reorder 0.02 --corrupt 0.02 --foreign 0.01 \
+  --spike-every 5 --spike-length 0.06 --spike-delay 0.03 --sensor-every 2 --sensor-length 0.1 \
+  --faults-from 2 --faults-until "$FAULTS_UNTIL" --blackout 0.3 --seed "$SEED" --u-min -2 --u-max 2 --u-safe -1 \
+  --summary "$DIR/relay.json" 2>"$DIR/relay.err" &
+RELAY=$!
+PIDS+=("$RELAY")
+sleep 0.3
+RIG=(--controller "udp://127.0.0.1:$RELAY_PORT" --n-act 4 --mode chamber --rate 200)
+"$PNEUMA" rig "${RIG[@]}" --seed 1 2>"$DIR/rig1.err" &
+RIG1=$!
+PIDS+=("$RIG1")
+
+sleep "$KILL_AT"
+kill -0 "$MPC" || { echo "FAIL: the controller died"; cat "$DIR/mpc.err"; exit 1; }
+{ kill -9 "$RIG1"; wait "$RIG1"; } 2>/dev/null || true
+echo "soak: rig killed (SIGKILL) at $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s, restarting"
+"$PNEUMA" rig "${RIG[@]}" --seed 2 --duration "$RIG2_S" --summary "$DIR/rig2.json" 2>"$DIR/rig2.err" &
+RIG2=$!
+PIDS+=("$RIG2")
+rc=0
+wait "$RIG2" || rc=$?
+[[ $rc == 0 ]] || { echo "FAIL: the restarted rig exited $rc"; cat "$DIR/rig2.err"; exit 1; }
+
+# The relay first (it flushes what it holds to a live controller), then the controller.
+kill -TERM "$RELAY"
+wait "$RELAY" || { echo "FAIL: relay exited non-zero"; cat "$DIR/relay.err"; exit 1; }
+sleep 0.2
+kill -0 "$MPC" || { echo "FAIL: the controller died"; cat "$DIR/mpc.err"; exit 1; }
+kill -TERM "$MPC"
+rc=0
+wait "$MPC" || rc=$?
+[[ $rc == 0 ]] || { echo "FAIL: the controller exited $rc on SIGTERM"; cat "$DIR/mpc.err"; exit 1; }
+echo "soak: $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s wall, T = $T s"
+
+/usr/bin/python3 - "$DIR" "$RECOVERY_BOUND_S" <<'PY'
+import json, math, sys
+d, recovery_bound = sys.argv[1], float(sys.argv[2])
+mpc = json.load(open(f"{d}/mpc.json"))
+relay = json.load(open(f"{d}/relay.json"))
+rig = json.load(open(f"{d}/rig2.json"))
+failures = []
+def check(ok, what):
+    print(("  ok   " if ok else "  FAIL ") + what)
+    if not ok: failures.append(what)
+
+up, down, sensor = relay["up"], relay["down"], relay["sensor"]
+corrupt_up = up["flipped"] + up["bad_magic"] + up["truncated"]
+corrupt_down = down["flipped"] + down["bad_magic"] + down["truncated"]
+print("faults injected by the relay:")
+print(f"  up (rig->mpc):   received {up['received']}, lost {up['lost']}, duplicated {up['duplicated']}, "
+      f"reordered {up['reordered']}, delayed {up['delayed']}, corrupted {corrupt_up} "
+      f"(flipped {up['flipped']}, bad magic {up['bad_magic']}, truncated {up['truncated']})")
+print(f"  down (mpc->rig): received {down['received']}, lost {down['lost']}, duplicated {down['duplicated']}, "
+      f"reordered {down['reordered']}, delayed {down['delayed']}, corrupted {corrupt_down}")
+print(f"  delay spikes {relay['spikes']}, sensor bursts {relay['sensor_bursts']}: "
+      + ", ".join(f"{k} {v}" for k, v in sensor.items()))
+print(f"  foreign STATE copies {relay['foreign_sent']}; rig sources {relay['driver_sources']} (1 kill + restart)")
+pf = mpc.get("planner_faults_injected", [])
+print(f"  planner faults: " + ", ".join(f"{w['kind']} {w['length_s']} s" for w in pf))
+
+drops = mpc["drops"]
+malformed = sum(drops["malformed"].values())
+print("counted by the controller:")
+print(f"  states answered {mpc['states_answered']} (newer {mpc['states']['newer']}, duplicate "
+      f"{mpc['states']['duplicate']}, older {mpc['states']['older']}), late {mpc['late_replies']}, "
+      f"reply latency p50/p99/max {mpc['reply_us_p50']:.0f}/{mpc['reply_us_p99']:.0f}/{mpc['reply_us_max']:.0f} us")
+print(f"  dropped {mpc['dropped']}: malformed {malformed} {dict((k, v) for k, v in drops['malformed'].items() if v)}, "
+      f"other peer {drops['other_peer']}, no run {drops['no_run']}, wrong n_act {drops['wrong_n_act']}, "
+      f"FAULTs from strangers {drops['faults_other_peer']}")
+print(f"  hellos {mpc['hellos']}, bad-sensor episodes {mpc['bad_sensor_episodes']} ({mpc['bad_sensor_replies']} "
+      f"replies vented), planner failures {mpc['planner_failures']} in {mpc['planner_failure_episodes']} episodes, "
+      f"past-horizon replies {mpc['past_horizon_replies']}, safe replies {mpc['safe_replies']}")
+print(f"  FAULTs sent {mpc['faults']['sent']} (rate limit held back {mpc['faults']['suppressed']}), "
+      f"received {mpc['faults']['received']}")
+print("counted by the restarted rig:")
+print(f"  ticks {rig['ticks']}, commands in time {rig['commands_in_time']}, missed {rig['missed_ticks']}, "
+      f"late {rig['late_commands']}, duplicate {rig['duplicate_commands']}, decode errors {rig['decode_errors']}, "
+      f"watchdog trips {rig['watchdog_trips']} (FAULT 3 sent {rig['watchdog_faults_sent']}, rate limit held back "
+      f"{rig['watchdog_faults_suppressed']}), vented ticks {rig['vented_ticks']}")
+print("the relay's view of the controller:")
+print(f"  valid STATEs forwarded {relay['states_tracked']}, answered {relay['states_answered']}, unanswered "
+      f"{relay['states_unanswered']}, pending at the end {relay['states_pending']}, of the old run after the restart "
+      f"{relay['states_orphaned']}; relay round trip p50/p99/max {relay['reply_us']['p50']:.0f}/"
+      f"{relay['reply_us']['p99']:.0f}/{relay['reply_us']['max']:.0f} us, later than a tick {relay['replies_late']}")
+print(f"  commands checked {relay['commands_checked']}, out of [-2, 2] V {relay['commands_out_of_bounds']}, "
+      f"u seen {relay['u_seen']}; bad-sensor replies checked {relay['sensor_replies_checked']}, safe "
+      f"{relay['sensor_replies_safe']}")
+
+print("assertions:")
+# Never crashed (the shell checked the exits); answered every valid STATE in time.
+check(relay["states_unanswered"] == 0, "every valid STATE the controller received was answered")
+check(relay["states_answered"] >= 0.9 * relay["states_tracked"] and relay["states_tracked"] > 1000,
+      "the relay tracked the run")
+# In time: the controller's reply (receipt to send) within the tick, 5 ms, the
+# protocol's deadline. Loose bound: the 2-core CI machine runs other tests
+# beside this one and may not schedule the controller in time; the strict
+# latency figures are the benchmark's.
+late_frac = mpc["late_replies"] / max(1, mpc["states_answered"])
+check(late_frac <= 0.02, f"replies later than a tick {100 * late_frac:.2f} % <= 2 %")
+check(relay["malformed_from_controller"] == 0, "every controller datagram well formed (every u finite)")
+check(relay["commands_out_of_bounds"] == 0 and relay["commands_checked"] > 1000, "every command within [-2, 2] V")
+check(relay["foreign_commands"] == 0, "no COMMAND to the foreign address")
+check(relay["sensor_replies_checked"] > 0 and relay["sensor_replies_safe"] == relay["sensor_replies_checked"],
+      "every STATE made bad answered with the safe value on its bad actuators")
+# The rig vents on its watchdog.
+check(rig["watchdog_trips"] >= 1 and rig["vented_ticks"] >= rig["watchdog_trips"], "the rig vents on watchdog")
+check(rig["watchdog_faults_sent"] + rig["watchdog_faults_suppressed"] == rig["watchdog_trips"],
+      "every watchdog trip counted (FAULT 3 sent or rate-limited)")
+# Every fault counted.
+check(malformed == corrupt_up + sensor["valid_byte"], f"corrupted datagrams: controller counted {malformed} = "
+      f"relay corrupted {corrupt_up} + sealed bad valid bytes {sensor['valid_byte']}")
+check(0 < rig["decode_errors"] <= corrupt_down, "corrupted COMMANDs counted by the rig")
+check(relay["foreign_sent"] <= drops["other_peer"] <= relay["foreign_sent"] + relay["states_orphaned"],
+      "foreign STATEs dropped and counted as other peer")
+check(mpc["states"]["duplicate"] > 0 and mpc["states"]["older"] > 0, "duplicate and older STATEs counted")
+check(mpc["hellos"] >= 2, "the restarted rig opened a new run with HELLO")
+bad_kinds = sum(v for k, v in sensor.items() if k not in ("out_of_range", "valid_byte"))
+check(bad_kinds > 0 and mpc["bad_sensor_episodes"] > 0 and mpc["bad_sensor_replies"] >= relay["sensor_replies_checked"],
+      "bad sensor data counted (episodes, vented replies)")
+check(mpc["faults"]["sent"]["1"] >= 1, "FAULT 1 sent")
+check(len(pf) >= 2 and all(w["began_mono_ns"] > 0 and w["ended_mono_ns"] > 0 for w in pf), "planner faults played")
+check(mpc["planner_failure_episodes"] >= len(pf) and mpc["planner_failures"] >= len(pf), "planner failures counted")
+check(mpc["faults"]["sent"]["2"] >= 1, "FAULT 2 sent")
+check(mpc["past_horizon_replies"] > 0, "the policy ran out during the 1 s NaN window: safe, flagged")
+check(up["lost"] > 0 and down["lost"] > 0 and up["reordered"] > 0 and up["delayed"] > 0 and relay["spikes"] > 0,
+      "loss, reordering and delay spikes injected")
+
+# Recovery. The fault phase ends with a 0.3 s blackout (every datagram lost:
+# the rig's watchdog vents every valve), so recovery starts from a known
+# upset. Per tick the RMS over actuators of p_des - p; sliding 0.5 s windows.
+# Typical tracking is the median window of the second half of the clean phase
+# (the references' own steps make single windows vary, so no single window is
+# the yardstick); recovered at the first window back within 1.5x typical
+# + 2 kPa (a window ends 0.5 s after it starts: the figure is conservative).
+# After that, no reply may be safe-flagged or past its horizon, and the clean
+# phase's RMSE must stay below 30 kPa: without any fault the same stretch of
+# plant time tracks with 10.8 kPa; the shared compressor's sag cycles (all
+# actuators at once, commands at their bounds) and the load make it vary
+# between runs (8-20 kPa measured); a controller that had not recovered
+# (venting, stale policy) is off by 100-400 kPa.
+until = relay["faults_until_mono_ns"]
+rows = []
+for line in open(f"{d}/mpc.jsonl"):
+    r = json.loads(line)
+    if r["mono_ns"] < until: continue
+    e = [(pd - p) if pd is not None and p is not None else 1e3 for pd, p in zip(r["pdes_kPa"], r["p_kPa"])]
+    rows.append(((r["mono_ns"] - until) * 1e-9, sum(x * x for x in e) / len(e), r["flags"]))
+check(len(rows) > 1000, f"{len(rows)} ticks after the faults stopped")
+if len(rows) > 1000:
+    W = 100
+    windows = [(rows[i + W - 1][0], math.sqrt(sum(r[1] for r in rows[i:i + W]) / W)) for i in range(len(rows) - W)]
+    second_half = sorted(w for t, w in windows if t >= rows[-1][0] / 2)
+    typical = second_half[len(second_half) // 2]
+    bound = 1.5 * typical + 2.0
+    recovered_at = next((t for t, w in windows if w <= bound), float("inf"))
+    clean = [r[1] for r in rows if r[0] >= recovered_at]
+    clean_rmse = math.sqrt(sum(clean) / max(1, len(clean)))
+    flagged = sum(1 for r in rows if r[0] > recovered_at and r[2] & 3)
+    print(f"recovery: first 0.5 s after the faults {windows[0][1]:.2f} kPa RMSE (blackout: "
+          f"{up['blackout']} + {down['blackout']} datagrams lost), typical 0.5 s window {typical:.2f} kPa; back within "
+          f"{bound:.2f} kPa {recovered_at:.2f} s after the faults stopped; clean-phase RMSE {clean_rmse:.2f} kPa")
+    check(up["blackout"] > 0 and down["blackout"] >= 0, "the final blackout happened")
+    check(recovered_at <= recovery_bound, f"tracking recovered within {recovery_bound} s ({recovered_at:.2f} s)")
+    check(flagged == 0, f"no safe or past-horizon reply after the recovery ({flagged})")
+    check(clean_rmse < 30.0, f"tracking after the recovery {clean_rmse:.2f} kPa RMSE < 30 kPa")
+if failures:
+    print(f"soak: {len(failures)} assertion(s) failed")
+    sys.exit(1)
+print("soak: all assertions hold")
+PY
