@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -229,40 +230,78 @@ RunSummary RunSweep(const SweepSpec& spec, const std::vector<SweepEntry>& entrie
                          common);
 }
 
+namespace {
+
+// Single-quoted for bash: paths with spaces or quotes survive.
+std::string ShellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// #SBATCH lines are parsed by sbatch, not by a shell: a value is safest
+// without blanks or quotes, so the job name keeps only plain characters.
+std::string JobName(const std::string& study) {
+  std::string n = "pneuma-";
+  for (char c : study) n += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.' ? c : '_';
+  return n;
+}
+
+}  // namespace
+
 std::string EmitSlurm(const SweepSpec& spec, const std::string& study_path, const std::string& dir, int shards,
                       const std::string& pneuma_binary) {
   if (shards < 1) throw std::invalid_argument("--shards: expected >= 1");
+  if (std::filesystem::absolute(dir).string().find_first_of(" \t\n'\"") != std::string::npos)
+    throw std::invalid_argument(fmt::format(
+        "--emit-slurm: '{}': expected a directory path without blanks or quotes (#SBATCH lines cannot quote them)",
+        std::filesystem::absolute(dir).string()));
   std::filesystem::create_directories(dir);
-  const std::string abs_dir = std::filesystem::absolute(dir).string();
-  const std::string study = std::filesystem::absolute(study_path).string();
+  const std::string abs_dir = std::filesystem::canonical(dir).string();
+  const std::string study = std::filesystem::canonical(study_path).string();
+  const std::string bin = ShellQuote(pneuma_binary);
+  // Every path is absolute and the jobs start in DIR (--chdir), so the
+  // scripts run from any submit directory and on any node sharing DIR.
   {
     std::ofstream f(abs_dir + "/sweep_array.sbatch");
     f << "#!/bin/bash\n"
-      << "#SBATCH --job-name=pneuma-" << spec.study.name << "\n"
+      << "#SBATCH --job-name=" << JobName(spec.study.name) << "\n"
       << "#SBATCH --array=0-" << shards - 1 << "\n"
+      << "#SBATCH --ntasks=1\n"
+      << "#SBATCH --chdir=" << abs_dir << "\n"
       << "#SBATCH --output=" << abs_dir << "/shard_%a.log\n"
       << "# One shard of the sweep per array task; rerunning resumes.\n"
-      << "exec '" << pneuma_binary << "' sweep '" << study << "' --shard ${SLURM_ARRAY_TASK_ID}/" << shards
+      << "exec " << bin << " sweep " << ShellQuote(study) << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards
       << " --out " << abs_dir << "/shard_${SLURM_ARRAY_TASK_ID}.jsonl --quiet\n";
   }
   {
     std::ofstream f(abs_dir + "/merge.sbatch");
     f << "#!/bin/bash\n"
-      << "#SBATCH --job-name=pneuma-" << spec.study.name << "-merge\n"
+      << "#SBATCH --job-name=" << JobName(spec.study.name) << "-merge\n"
+      << "#SBATCH --ntasks=1\n"
+      << "#SBATCH --chdir=" << abs_dir << "\n"
       << "#SBATCH --output=" << abs_dir << "/merge.log\n"
-      << "exec '" << pneuma_binary << "' merge " << abs_dir << "/merged.jsonl";
+      << "exec " << bin << " merge " << abs_dir << "/merged.jsonl";
     for (int i = 0; i < shards; ++i) f << " " << abs_dir << "/shard_" << i << ".jsonl";
     f << " --force\n";
   }
   const std::string submit = abs_dir + "/submit.sh";
   {
     std::ofstream f(submit);
-    f << "#!/bin/bash\n# Submits the shard array, then the merge once every shard succeeded.\nset -euo pipefail\n"
-      << "array=$(sbatch --parsable " << abs_dir << "/sweep_array.sbatch)\n"
-      << "sbatch --parsable --dependency=afterok:${array%%;*} " << abs_dir << "/merge.sbatch\n";
+    f << "#!/bin/bash\n"
+      << "# Submits the shard array, then the merge once every shard succeeded; a failed\n"
+      << "# shard cancels the merge. Arguments go to both sbatch calls (e.g. --partition=P).\n"
+      << "set -euo pipefail\n"
+      << "array=$(sbatch --parsable \"$@\" " << abs_dir << "/sweep_array.sbatch)\n"
+      << "array=${array%%;*}\n"
+      << "merge=$(sbatch --parsable \"$@\" --dependency=afterok:${array} --kill-on-invalid-dep=yes " << abs_dir
+      << "/merge.sbatch)\n"
+      << "echo \"submitted: array job ${array} (" << shards << " shards), merge job ${merge%%;*}; results in "
+      << abs_dir << "/merged.jsonl\"\n";
   }
   std::filesystem::permissions(submit, std::filesystem::perms::owner_all | std::filesystem::perms::group_read |
-                                           std::filesystem::perms::others_read);
+                                           std::filesystem::perms::group_exec | std::filesystem::perms::others_read |
+                                           std::filesystem::perms::others_exec);
   return submit;
 }
 

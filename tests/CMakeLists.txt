@@ -38,6 +38,10 @@ add_test(NAME runners.experiments COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runne
 set_tests_properties(runners.experiments PROPERTIES LABELS runners TIMEOUT 600)
 add_test(NAME runners.sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/sweep_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.sweep PROPERTIES LABELS runners TIMEOUT 600)
+# A real single-node Slurm (munged, slurmctld, slurmd started and stopped by the test) runs the
+# emitted 3-shard sweep; skipped (77) unless root with slurm-wlm + munge (scripts/ci_slurm.sh).
+add_test(NAME slurm.sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_sweep_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(slurm.sweep PROPERTIES LABELS slurm TIMEOUT 900 SKIP_RETURN_CODE 77)
 # Results survive SIGKILL: compare and sweep killed at seeded random points and resumed.
 add_test(NAME runners.kill_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/kill_resume_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.kill_resume PROPERTIES LABELS runners TIMEOUT 600)
