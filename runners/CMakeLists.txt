@@ -1,7 +1,8 @@
 # pneuma_runners: studies, result files and the command-line runners; `pneuma` the CLI.
-# Subfolders own their files (globbed): sysid/ identification, mpc/ the real-time controller.
+# Subfolders own their files (globbed): sysid/ identification, mpc/ the real-time controller,
+# bench/ the performance figures of `pneuma bench`.
 file(GLOB runner_subfolder_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sysid/*.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/mpc/*.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/mpc/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)
 add_library(pneuma_runners output_guard.cc result_io.cc result_reader.cc study.cc compare.cc entry_runner.cc sweep.cc progress.cc machine_info.cc
   report_runner.cc ${runner_subfolder_sources})
 add_library(pneuma::runners ALIAS pneuma_runners)

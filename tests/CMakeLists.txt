@@ -52,6 +52,11 @@ set_tests_properties(runners.output_guard PROPERTIES LABELS runners TIMEOUT 600)
 add_test(NAME runners.fault_soak COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/fault_soak_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.fault_soak PROPERTIES LABELS runners TIMEOUT 900)
 
+# Google Benchmark binaries (figures, no assertions).
+add_subdirectory(bench)
 # Security of the control link through the CLI: the bind rule, a stranger's flood, FAULT rate limits.
 add_test(NAME runners.control_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/control_link_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.control_link PROPERTIES LABELS runners TIMEOUT 300)
+add_test(NAME bench.smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_smoke_test.sh $<TARGET_FILE:pneuma>
+                                  ${CMAKE_CURRENT_BINARY_DIR}/bench)
+set_tests_properties(bench.smoke PROPERTIES LABELS bench TIMEOUT 600)

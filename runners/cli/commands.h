@@ -17,5 +17,6 @@ void AddSysidCommand(CLI::App& app);
 void AddMpcCommand(CLI::App& app);
 void AddRelayCommand(CLI::App& app);
 void AddExperimentCommand(CLI::App& app);
+void AddBenchCommand(CLI::App& app);
 
 }  // namespace pneuma::cli

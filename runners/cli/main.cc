@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   pneuma::cli::AddMpcCommand(app);
   pneuma::cli::AddRelayCommand(app);
   pneuma::cli::AddExperimentCommand(app);
+  pneuma::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -5,8 +5,10 @@
 namespace pneuma {
 
 // The shapes with a fixed-size instantiation; anything else runs on run-time
-// sizes. The chamber block (x = [p, w], u = [u]) is every block of the hand.
+// sizes. The chamber block (x = [p, w], u = [u]) is every block of the hand;
+// the antagonistic joint is x = [th, th_dot, p1, p2, w1, w2], u = [u1, u2].
 template class DdpKernel<2, 1>;
+template class DdpKernel<6, 2>;
 template class DdpKernel<Eigen::Dynamic, Eigen::Dynamic>;
 
 DdpCore::DdpCore() = default;
@@ -16,6 +18,7 @@ DdpCore& DdpCore::operator=(DdpCore&&) noexcept = default;
 
 void DdpCore::Setup(const Problem& p, int max_n, ControlLimits limits) {
   if (p.nx() == 2 && p.nu() == 1) impl_ = std::make_unique<DdpKernel<2, 1>>(p, max_n, limits);
+  else if (p.nx() == 6 && p.nu() == 2) impl_ = std::make_unique<DdpKernel<6, 2>>(p, max_n, limits);
   else impl_ = std::make_unique<DdpKernel<Eigen::Dynamic, Eigen::Dynamic>>(p, max_n, limits);
 }
 

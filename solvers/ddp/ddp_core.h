@@ -9,7 +9,8 @@
 // The iteration itself lives in ddp_kernel.h, written once as a template on
 // the state and control dimensions. DdpCore picks the instantiation at Setup:
 // fixed-size arithmetic for the chamber block shape (nx = 2, nu = 1: every
-// block of a separable hand problem), run-time sizes for everything else.
+// block of a separable hand problem) and the joint (6, 2), run-time sizes for
+// everything else.
 #include <memory>
 
 #include "problems/ocp.h"

@@ -1,0 +1,117 @@
+// Figures 1 and 5: the hand-40 MPC update as the runner does it (x0 and inputs
+// from the newest sample, reference window from now, warm start from the
+// shifted previous solution, the runner's iteration cap), block path against
+// the stacked dense path, and the block path on 1 vs 2 threads.
+#include <fmt/format.h>
+
+#include <cstring>
+#include <memory>
+#include <ostream>
+
+#include "problems/registry.h"
+#include "runners/bench/bench_suite.h"
+#include "runners/bench/bench_timing.h"
+#include "runners/mpc/mpc_controller.h"
+#include "runners/mpc/plant.h"
+#include "solvers/registry.h"
+
+namespace pneuma::bench {
+namespace {
+
+constexpr int kWarmupTicks = 5;  // the first plans start cold; the figure is the warm update
+
+std::unique_ptr<MpcController> MakeController(const ProblemConfig& cfg, const std::string& separable, int threads) {
+  auto solver = MakeSolver("boxddp");
+  solver->Set("separable", separable);
+  solver->Set("threads", std::to_string(threads));
+  return std::make_unique<MpcController>(cfg, std::move(solver), MpcSettings{});
+}
+
+// Drives the planning model in closed loop with `lead`; every controller plans
+// on the same samples. times[c] gets one sample per tick after the warm-up.
+// `every[c]` > 1 plans controller c only on every such tick (the slow dense path).
+void RunTicks(Plant& plant, std::vector<MpcController*> ctrls, int ticks, std::vector<int> every,
+              std::vector<std::vector<Sample>>& times, const std::function<void(int)>& after_plan = {}) {
+  PlantSample s;
+  double u[kMaxActuators], scratch[kMaxActuators];
+  times.assign(ctrls.size(), {});
+  for (int t = 0; t < kWarmupTicks + ticks; ++t) {
+    plant.Sample(s);
+    for (size_t c = 0; c < ctrls.size(); ++c) {
+      if (t >= kWarmupTicks && (t - kWarmupTicks) % every[c] != 0) continue;
+      const double w0 = WallSeconds(), c0 = ThreadCpuSeconds();
+      ctrls[c]->PlanNow(s);
+      const Sample took{WallSeconds() - w0, ThreadCpuSeconds() - c0};
+      if (t >= kWarmupTicks) times[c].push_back(took);
+    }
+    if (after_plan && t >= kWarmupTicks) after_plan(t);
+    ctrls[0]->Reply(s, 0, u);
+    for (size_t c = 1; c < ctrls.size(); ++c) ctrls[c]->Reply(s, 0, scratch);  // keeps each one's w = last command
+    plant.Apply(u);
+  }
+}
+
+}  // namespace
+
+nlohmann::json BenchHand40Update(const BenchOptions& o) {
+  const ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  auto blocks = MakeController(cfg, "blocks", 1);
+  auto stacked = MakeController(cfg, "stacked", 1);
+  auto plant = MakeModelPlant(cfg);
+  const int ticks = o.quick ? 40 : 400, dense_every = o.quick ? 20 : 25;
+  std::vector<std::vector<Sample>> times;
+  long iterations_blocks = 0;
+  RunTicks(*plant, {blocks.get(), stacked.get()}, ticks, {1, dense_every}, times,
+           [&](int) { iterations_blocks += blocks->last_solve().iterations; });
+  const Stats b = WallStats(times[0]), d = WallStats(times[1]);
+  const Stats bc = CpuStats(times[0]), dc = CpuStats(times[1]);
+  nlohmann::json j;
+  j["problem"] = "hand-40 (40 actuators, N = 100, dt = 5 ms), boxddp, MpcSettings defaults (iterations cap 10)";
+  j["blocks"] = TimingJson(times[0]);
+  j["stacked"] = TimingJson(times[1]);
+  j["blocks_mean_iterations"] = static_cast<double>(iterations_blocks) / ticks;
+  j["update_ms"] = 1e3 * b.median_s;
+  j["update_cpu_ms"] = 1e3 * bc.median_s;
+  j["block_vs_dense_ratio"] = d.median_s / b.median_s;
+  j["block_vs_dense_ratio_cpu"] = dc.median_s / bc.median_s;
+  if (o.progress)
+    *o.progress << fmt::format("  hand-40 update: blocks {:.3f} ms, stacked {:.1f} ms (x{:.1f})\n", 1e3 * b.median_s,
+                               1e3 * d.median_s, d.median_s / b.median_s);
+  return j;
+}
+
+nlohmann::json BenchThreads(const BenchOptions& o) {
+  const ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  auto one = MakeController(cfg, "blocks", 1);
+  auto two = MakeController(cfg, "blocks", 2);
+  auto plant = MakeModelPlant(cfg);
+  const int ticks = o.quick ? 40 : 400;
+  std::vector<std::vector<Sample>> times;
+  long mismatches = 0;
+  // Bit for bit: the same commands, states and gains from either thread count.
+  RunTicks(*plant, {one.get(), two.get()}, ticks, {1, 1}, times, [&](int) {
+    const SolveResult &a = one->last_solve(), &b = two->last_solve();
+    bool same = a.status == b.status && a.iterations == b.iterations && a.cost == b.cost;
+    const int N = a.traj.N();
+    for (int k = 0; same && k < N; ++k) {
+      same = a.traj.us[k] == b.traj.us[k] && a.traj.xs[k + 1] == b.traj.xs[k + 1];
+      for (int i = 0; same && i < a.K.nu(); ++i) same = a.K.Row(k, i) == b.K.Row(k, i);
+    }
+    if (!same) ++mismatches;
+  });
+  const Stats t1 = WallStats(times[0]), t2 = WallStats(times[1]);
+  nlohmann::json j;
+  j["problem"] = "hand-40 block update, boxddp, threads = 1 vs 2 (wall clock)";
+  j["threads1"] = TimingJson(times[0]);
+  j["threads2"] = TimingJson(times[1]);
+  j["speedup"] = t1.median_s / t2.median_s;
+  j["updates_compared"] = ticks;
+  j["bitwise_mismatches"] = mismatches;
+  j["bit_identical"] = mismatches == 0;
+  if (o.progress)
+    *o.progress << fmt::format("  threads: 1 -> {:.3f} ms, 2 -> {:.3f} ms (x{:.2f}), {} mismatches\n",
+                               1e3 * t1.median_s, 1e3 * t2.median_s, t1.median_s / t2.median_s, mismatches);
+  return j;
+}
+
+}  // namespace pneuma::bench
