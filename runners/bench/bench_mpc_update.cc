@@ -20,11 +20,14 @@ namespace {
 
 constexpr int kWarmupTicks = 5;  // the first plans start cold; the figure is the warm update
 
-std::unique_ptr<MpcController> MakeController(const ProblemConfig& cfg, const std::string& separable, int threads) {
+std::unique_ptr<MpcController> MakeController(const ProblemConfig& cfg, const std::string& separable, int threads,
+                                              int iterations = MpcSettings{}.iterations) {
   auto solver = MakeSolver("boxddp");
   solver->Set("separable", separable);
   solver->Set("threads", std::to_string(threads));
-  return std::make_unique<MpcController>(cfg, std::move(solver), MpcSettings{});
+  MpcSettings ms;
+  ms.iterations = iterations;
+  return std::make_unique<MpcController>(cfg, std::move(solver), ms);
 }
 
 // Drives the planning model in closed loop with `lead`; every controller plans
@@ -57,11 +60,14 @@ nlohmann::json BenchHand40Update(const BenchOptions& o) {
   const ProblemConfig cfg = ShippedProblemConfig("hand-40");
   auto blocks = MakeController(cfg, "blocks", 1);
   auto stacked = MakeController(cfg, "stacked", 1);
+  // The real-time-iteration variant (pneuma mpc --iterations 1): one DDP
+  // iteration per update, the rest carried by the warm start.
+  auto rti = MakeController(cfg, "blocks", 1, 1);
   auto plant = MakeModelPlant(cfg);
   const int ticks = o.quick ? 40 : 400, dense_every = o.quick ? 20 : 25;
   std::vector<std::vector<Sample>> times;
   long iterations_blocks = 0;
-  RunTicks(*plant, {blocks.get(), stacked.get()}, ticks, {1, dense_every}, times,
+  RunTicks(*plant, {blocks.get(), stacked.get(), rti.get()}, ticks, {1, dense_every, 1}, times,
            [&](int) { iterations_blocks += blocks->last_solve().iterations; });
   const Stats b = WallStats(times[0]), d = WallStats(times[1]);
   const Stats bc = CpuStats(times[0]), dc = CpuStats(times[1]);
@@ -70,7 +76,9 @@ nlohmann::json BenchHand40Update(const BenchOptions& o) {
   j["blocks"] = TimingJson(times[0]);
   j["stacked"] = TimingJson(times[1]);
   j["blocks_mean_iterations"] = static_cast<double>(iterations_blocks) / ticks;
+  j["blocks_one_iteration"] = TimingJson(times[2]);
   j["update_ms"] = 1e3 * b.median_s;
+  j["update_one_iteration_ms"] = 1e3 * WallStats(times[2]).median_s;
   j["update_cpu_ms"] = 1e3 * bc.median_s;
   j["block_vs_dense_ratio"] = d.median_s / b.median_s;
   j["block_vs_dense_ratio_cpu"] = dc.median_s / bc.median_s;

@@ -92,10 +92,11 @@ std::string BenchTable(const nlohmann::json& r) {
   if (f.contains("hand40_update")) {
     const auto& h = f["hand40_update"];
     out += fmt::format("\nhand-40 MPC update (median wall; CPU in brackets): blocks {} ms ({} ms), stacked {} ms ({} ms); "
-                       "ratio x{}; {} iterations per update\n",
+                       "ratio x{}; {} iterations per update; one iteration per update (--iterations 1): {} ms\n",
                        Num(h["blocks"]["wall"]["median_ms"]), Num(h["blocks"]["cpu"]["median_ms"]),
                        Num(h["stacked"]["wall"]["median_ms"]), Num(h["stacked"]["cpu"]["median_ms"]),
-                       Num(h["block_vs_dense_ratio"]), Num(h["blocks_mean_iterations"]));
+                       Num(h["block_vs_dense_ratio"]), Num(h["blocks_mean_iterations"]),
+                       Num(h["update_one_iteration_ms"]));
   }
   if (f.contains("near_limit")) {
     out += "\n| near the limit | iteration ns/stage/act | rollout+derivatives ns | ratio |\n|---|---|---|---|\n";

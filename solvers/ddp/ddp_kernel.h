@@ -397,6 +397,10 @@ void DdpKernel<NX, NU>::Run(const Problem& p, const Trajectory* warm, const Solv
         r.message = "relative cost change below tolerance";
         break;
       }
+      // At the cap, stop before differentiating the new trajectory: another
+      // derivative and backward pass would only refresh the gains (kept from
+      // the last pass, as above). For one iteration per MPC update this halves the work.
+      if (iterations >= max_iterations) break;
     }
   }
   r.iterations += iterations;
