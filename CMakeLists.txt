@@ -34,6 +34,10 @@ if(PNEUMA_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 
+if(PNEUMA_FUZZ)
+  include(PneumaFuzz)  # clang check; libFuzzer coverage + ASan/UBSan on every Pneuma target
+endif()
+
 add_subdirectory(models)
 add_subdirectory(problems)
 add_subdirectory(solvers)
@@ -43,6 +47,10 @@ add_subdirectory(runners)
 if(PNEUMA_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+# Fuzz target bodies: the fuzz_* executables (PNEUMA_FUZZ) and the corpus replay test (tests).
+if(PNEUMA_FUZZ OR PNEUMA_BUILD_TESTS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---- install + exported package (find_package(pneuma)) ----

@@ -43,7 +43,8 @@
 //       l_amp_mm: 15.0      # [mm]
 //       freq_hz: 0.5        # [Hz]
 //   supply: {pc_kPa: 620, pr_kPa: 101.325}        # absolute [kPa], pc > pr
-//   horizon: {N: 100, dt: 0.005, t0: 0.0}         # N integer >= 1, dt [s] > 0, t0 [s]
+//   horizon: {N: 100, dt: 0.005, t0: 0.0}         # N integer in [1, 1000000] (hand:
+//                           # N * hand.n_act <= 2000000), dt [s] > 0, t0 [s]
 //   x0: {p_kPa: 101.325, w: 0.0, th: 0.0, th_dot: 0.0}
 //                           # pressure [kPa] (joint: both chambers), valve memory
 //                           # [V], joint angle [rad] and rate [rad/s]
@@ -94,7 +95,9 @@
 // - Strict: unknown or duplicate keys, wrong types (a quoted string or a
 //   mapping where a number is expected, a non-integer for N, substeps, seed,
 //   n_act), NaN/infinity, out-of-range values, unknown enum strings and
-//   malformed YAML are errors (ProblemFileError naming the file, the dotted
+//   malformed YAML, and numbers of magnitude above 1e12 (no physical value
+//   in these units comes near; larger ones overflow when sampled) are
+//   errors (ProblemFileError naming the file, the dotted
 //   key, the expectation and what was found, with the line where known).
 // - After mapping, ProblemConfig::Explain() checks the cross-field rules
 //   (pc > pr, u_min < u_max, the parametric rate stays > 0 over the bounds...).
@@ -102,6 +105,7 @@
 #include "problems/problem_file.h"
 
 #include <fmt/format.h>
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -128,7 +132,16 @@ namespace fs = std::filesystem;
 
 constexpr const char* kDefaultBase = "chamber-sine";
 constexpr int kMaxHorizon = 1000000;   // N above this is a typo, not a study
+// A hand's memory grows with N * n_act (samples per node and actuator, in
+// each block and in the stacked view): this keeps the largest near 200 MB,
+// where N = 1000000 with 64 actuators would need gigabytes.
+constexpr std::int64_t kMaxHandNodes = 2000000;
 constexpr int kMaxSubsteps = 100000;
+// No physical value here comes near 1e12 in its key's unit; beyond it the
+// SI conversions, sums and products that sample the references and inputs
+// (t0 + k*dt, kPa -> Pa, area * length) could overflow to inf
+// (tests/fuzz/corpus/problem_yaml/regress_inf_*).
+constexpr double kMaxMagnitude = 1e12;
 constexpr std::uintmax_t kMaxFileBytes = 16u << 20;
 
 // ---- error context ---------------------------------------------------------
@@ -254,6 +267,8 @@ double ParseNumber(const Ctx& c, const std::string& key, const YAML::Node& n, co
   double v = 0;
   const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
   if (r.ec != std::errc() || r.ptr != s.data() + s.size() || !std::isfinite(v)) fail(true);
+  if (std::abs(v) > kMaxMagnitude)
+    Fail(c, key, fmt::format("expected {} of magnitude at most 1e12, got {}", Expectation(b, unit, true), Found(n)), mark);
   if ((b == Bound::kPositive && !(v > 0)) || (b == Bound::kNonNegative && !(v >= 0))) fail(false);
   return v;
 }
@@ -488,26 +503,61 @@ bool ReadTextFile(const fs::path& path, std::string& text, std::string& why) {
   return true;
 }
 
+// yaml-cpp 0.7 (Debian 12) YAML::LoadAll never returns on some malformed
+// text, e.g. ",A": a token that starts no node is not consumed, so every
+// further "document" is an empty one at the same place, appended until
+// memory runs out (fixed upstream after 0.7, yaml-cpp pull request 1319;
+// found by fuzz_study_yaml). So the documents are counted with this
+// handler, stopping as soon as one starts where the previous one did, and
+// only the first is built (YAML::Load has no such loop).
+class DocumentStarts final : public YAML::EventHandler {
+ public:
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& mark) override { starts.push_back(mark); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
+[[noreturn]] void FailMalformed(const Ctx& c, const YAML::Mark& mark, const std::string& msg) {
+  throw ProblemFileError(
+      fmt::format("{}: malformed YAML at line {}, column {}: {}{}", c.origin, mark.line + 1, mark.column + 1, msg, c.note));
+}
+
 /// Parses YAML text into its single document; throws ProblemFileError.
 YAML::Node LoadDocument(const Ctx& c, const std::string& text, const char* what) {
-  std::vector<YAML::Node> docs;
+  YAML::Node doc;
+  std::size_t n_docs = 0;
   try {
-    docs = YAML::LoadAll(text);
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    DocumentStarts d;
+    while (parser.HandleNextDocument(d)) {
+      const std::size_t n = d.starts.size();
+      if (n >= 2 && d.starts[n - 1].pos == d.starts[n - 2].pos)
+        FailMalformed(c, d.starts[n - 1], "unexpected token (it starts no value)");
+    }
+    n_docs = d.starts.size();
+    if (n_docs == 1) doc = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
-    throw ProblemFileError(fmt::format("{}: malformed YAML at line {}, column {}: {}{}", c.origin, e.mark.line + 1,
-                                       e.mark.column + 1, e.msg, c.note));
+    FailMalformed(c, e.mark, e.msg);
   } catch (const YAML::Exception& e) {
     throw ProblemFileError(fmt::format("{}: malformed YAML: {}{}", c.origin, e.what(), c.note));
   }
-  if (docs.empty() || docs[0].IsNull())
+  if (n_docs > 1)
+    throw ProblemFileError(
+        fmt::format("{}: expected one YAML document, got {} (separated by ---){}", c.origin, n_docs, c.note));
+  if (n_docs == 0 || doc.IsNull())
     throw ProblemFileError(fmt::format("{}: empty document: expected a mapping of {}{}", c.origin, what, c.note));
-  if (docs.size() > 1)
+  if (!doc.IsMap())
     throw ProblemFileError(
-        fmt::format("{}: expected one YAML document, got {} (separated by ---){}", c.origin, docs.size(), c.note));
-  if (!docs[0].IsMap())
-    throw ProblemFileError(
-        fmt::format("{}: expected a mapping of {} at the top level, got {}{}", c.origin, what, Found(docs[0]), c.note));
-  return docs[0];
+        fmt::format("{}: expected a mapping of {} at the top level, got {}{}", c.origin, what, Found(doc), c.note));
+  return doc;
 }
 
 // ---- sections ----------------------------------------------------------------------
@@ -688,6 +738,13 @@ void ReadRest(const MapReader& top, ProblemConfig& c) {
 
 // Rules that tie keys together and that ProblemConfig::Explain does not cover.
 void CheckStructure(const MapReader& top, const Ctx& ctx, const std::string& base, ProblemConfig& c) {
+  if (c.hand && static_cast<std::int64_t>(c.N) * c.hand_config.n_act > kMaxHandNodes) {
+    const auto h = top.Find("horizon");
+    Fail(ctx, "horizon.N",
+         fmt::format("expected N * hand.n_act <= {} for a hand problem (memory grows with both), got {} * {}",
+                     kMaxHandNodes, c.N, c.hand_config.n_act),
+         h ? h->mark : YAML::Mark::null_mark());
+  }
   if (c.model == ModelKind::kJoint && c.volume.moving) {
     const auto m = top.Find("model");
     Fail(ctx, "model.motion",

@@ -36,7 +36,13 @@ class Steps final : public Reference {
  public:
   Steps(double low, double high, double hold, uint64_t seed) : low_(low), high_(high), hold_(hold), seed_(seed) {}
   double At(double t) const override { return Level(Segment(t)); }
-  uint64_t Segment(double t) const { return static_cast<uint64_t>(std::max(0.0, std::floor((t + kTimeSnap) / hold_))); }
+  uint64_t Segment(double t) const {
+    // Clamped before the cast: an index past 2^63 (t0 = 1e300 s, or a hold of
+    // 1e-300 s) would be undefined behaviour (corpus/problem_yaml/regress_ub_*);
+    // that far out all times share one segment, so the level is constant.
+    const double s = std::floor((t + kTimeSnap) / hold_);
+    return s > 0 ? (s < 9.0e18 ? static_cast<uint64_t>(s) : uint64_t{9000000000000000000u}) : 0;
+  }
   double Level(uint64_t i) const { return low_ + (high_ - low_) * SeededUniform(seed_, i); }
   double hold() const { return hold_; }
 

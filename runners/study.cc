@@ -4,8 +4,12 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <fstream>
+#include <memory>
 #include <set>
+#include <sstream>
 #include <stdexcept>
+#include <system_error>
 
 #include "problems/build_problem.h"
 #include "problems/problem_file.h"
@@ -38,40 +42,73 @@ namespace {
   throw std::invalid_argument(fmt::format("{}: {}: {}", file, key, what));
 }
 
+/// A scalar as T, or an error naming the key (yaml-cpp's own "bad conversion" names nothing).
+template <class T>
+T As(const YAML::Node& n, const std::string& file, const std::string& key, const char* what) {
+  if (!n.IsScalar()) Fail(file, key, fmt::format("expected {}, got a {}", what, n.IsSequence() ? "sequence" : n.IsMap() ? "mapping" : "null"));
+  try {
+    return n.as<T>();
+  } catch (const YAML::Exception&) {
+    Fail(file, key, fmt::format("expected {}, got '{}'", what, n.Scalar()));
+  }
+}
+
 std::vector<std::string> StringList(const YAML::Node& n, const std::string& file, const std::string& key) {
   if (!n.IsSequence()) Fail(file, key, "expected a list of names");
   std::vector<std::string> out;
   for (const auto& item : n) {
     if (!item.IsScalar()) Fail(file, key, "expected a list of names");
-    out.push_back(item.as<std::string>());
+    out.push_back(item.Scalar());
   }
   if (out.empty()) Fail(file, key, "expected at least one entry");
   return out;
 }
 
+std::unique_ptr<Solver> MakeSolverFor(const std::string& name, const std::string& file, const std::string& key) {
+  try {
+    return MakeSolver(name);
+  } catch (const std::invalid_argument& e) {
+    Fail(file, key, e.what());  // "unknown solver 'x'; valid solvers: ..."
+  }
+}
+
 }  // namespace
 
 StudySpec LoadStudyFile(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw std::invalid_argument(fmt::format("{}: cannot read the study file (no such file)", path));
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  if (in) text << in.rdbuf();
+  if (!in || in.bad()) throw std::invalid_argument(fmt::format("{}: cannot read the study file", path));
+  return ParseStudyYaml(text.str(), path, std::filesystem::path(path).parent_path().string());
+}
+
+StudySpec ParseStudyYaml(const std::string& text, const std::string& path, const std::string& base_dir) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::invalid_argument(fmt::format("{}: cannot read the study file", path));
+    // Load, not LoadAll: yaml-cpp 0.7's LoadAll never returns on text such as
+    // ",A" (found by fuzz_study_yaml; see LoadDocument in problem_file.cc).
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw std::invalid_argument(fmt::format("{}: malformed YAML: {}", path, e.what()));
   }
   if (!root.IsMap()) Fail(path, "(top level)", "expected a mapping with problems, solvers, repeat, rule, settings");
   StudySpec spec;
   spec.origin = path;
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  const std::filesystem::path dir(base_dir);
   static const std::set<std::string> kKeys = {"name",     "problems", "solvers", "repeat",     "rule",
                                               "settings", "sweep",    "modes",   "closed_loop"};
+  std::set<std::string> seen;
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) Fail(path, "(top level)", "expected key names, got a sequence or mapping as a key");
+    const std::string key = kv.first.Scalar();
     if (!kKeys.count(key)) Fail(path, key, "unknown key; valid: name, problems, solvers, repeat, rule, settings, sweep, modes, closed_loop");
+    if (!seen.insert(key).second) Fail(path, key, "duplicate key");
   }
   try {
-    if (root["name"]) spec.name = root["name"].as<std::string>();
+    if (root["name"]) spec.name = As<std::string>(root["name"], path, "name", "a string");
     if (root["problems"]) {
       for (const auto& name : StringList(root["problems"], path, "problems")) {
         if (IsShippedProblem(name)) AddStudyProblem(spec, name);
@@ -80,22 +117,24 @@ StudySpec LoadStudyFile(const std::string& path) {
     }
     if (root["solvers"]) {
       spec.solvers = StringList(root["solvers"], path, "solvers");
-      for (const auto& s : spec.solvers) MakeSolver(s);  // throws listing the valid names
+      for (const auto& s : spec.solvers) MakeSolverFor(s, path, "solvers");  // throws listing the valid names
     }
     if (root["repeat"]) {
-      if (!root["repeat"].IsScalar()) Fail(path, "repeat", "expected an integer >= 1");
-      spec.repeat = root["repeat"].as<int>();
-      if (spec.repeat < 1) Fail(path, "repeat", fmt::format("expected an integer >= 1, got {}", spec.repeat));
+      const char* what = "an integer in [1, 1000]";
+      spec.repeat = As<int>(root["repeat"], path, "repeat", what);
+      if (spec.repeat < 1 || spec.repeat > kMaxStudyRepeat)
+        Fail(path, "repeat", fmt::format("expected {}, got {}", what, spec.repeat));
     }
-    if (root["rule"]) spec.rule = root["rule"].as<std::string>();
+    if (root["rule"]) spec.rule = As<std::string>(root["rule"], path, "rule", "best-cost or realtime:MS");
     if (root["settings"]) {
       if (!root["settings"].IsMap()) Fail(path, "settings", "expected {solver: {key: value}}");
       for (const auto& s : root["settings"]) {
-        const std::string solver = s.first.as<std::string>();
-        auto probe = MakeSolver(solver);
+        const std::string solver = As<std::string>(s.first, path, "settings", "a solver name as the key");
+        auto probe = MakeSolverFor(solver, path, "settings." + solver);
         if (!s.second.IsMap()) Fail(path, "settings." + solver, "expected {key: value}");
         for (const auto& kv : s.second) {
-          const std::string k = kv.first.as<std::string>(), v = kv.second.as<std::string>();
+          const std::string k = As<std::string>(kv.first, path, "settings." + solver, "a setting name as the key");
+          const std::string v = As<std::string>(kv.second, path, "settings." + solver + "." + k, "a scalar value");
           try {
             probe->Set(k, v);
           } catch (const std::exception& e) {

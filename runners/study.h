@@ -36,10 +36,18 @@ struct StudyEntry {
   std::string key;          ///< hash of problem + solver + settings + repeat
 };
 
+/// Repeats per entry above this are a typo, not a study (each repeat is a
+/// solve; the entries are enumerated in memory).
+inline constexpr int kMaxStudyRepeat = 1000;
+
 /// Reads a study file. Keys: name, problems (list of shipped names or problem
-/// files relative to the study file), solvers (list), repeat, rule,
-/// settings ({solver: {key: value}}). Throws naming the file and key.
+/// files relative to the study file), solvers (list), repeat (1..1000), rule,
+/// settings ({solver: {key: value}}). Throws std::invalid_argument naming the
+/// file and key (ProblemFileError for a bad problem file it names).
 StudySpec LoadStudyFile(const std::string& path);
+/// The same from YAML text: `origin` names it in messages (and becomes
+/// StudySpec::origin), relative problem files resolve against `base_dir`.
+StudySpec ParseStudyYaml(const std::string& text, const std::string& origin, const std::string& base_dir);
 /// Adds a problem by shipped name or file path.
 void AddStudyProblem(StudySpec& spec, const std::string& name_or_file);
 /// Every (problem, solver, repeat) whose solver supports the problem, in a fixed order.

@@ -21,6 +21,8 @@ pneuma_test_folder(problems pneuma_problems)
 pneuma_test_folder(hardware pneuma_hardware)
 pneuma_test_folder(solvers pneuma_solvers)
 pneuma_test_folder(runners pneuma_runners)
+# tests/fuzz/corpus through the fuzz targets (pneuma_fuzz_targets: tests/fuzz/CMakeLists.txt).
+pneuma_test_folder(fuzz pneuma_fuzz_targets)
 
 # find_package(pneuma) works for a downstream project.
 add_test(NAME install.consumer

@@ -160,6 +160,11 @@ SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::si
     if (k > 0 && !(log.t[k] > log.t[k - 1]))
       throw LogError(fmt::format("{}:{}: time must strictly increase: t = {} s after t = {} s on the previous row",
                                  origin, line_no, log.t[k], log.t[k - 1]));
+    // Finite times can still be 1e308 apart: an infinite interval would make
+    // the median interval and every rate derived from it inf (corpus/log_csv/regress_*).
+    if (k > 0 && !std::isfinite(log.t[k] - log.t[k - 1]))
+      throw LogError(fmt::format("{}:{}: time step from t = {} s to t = {} s is not a finite number of seconds", origin,
+                                 line_no, log.t[k - 1], log.t[k]));
   }
   if (!have_header) throw LogError(fmt::format("{}: empty log: no header row (t,u,p,v,v_dot,p_c,p_r)", origin));
   if (log.size() < min_rows)

@@ -1,0 +1,2 @@
+problem: hand-40
+horizon: {N: 1000000}

@@ -1,0 +1,3 @@
+problem: chamber-sine
+---
+,A

@@ -1,0 +1,2 @@
+problem: chamber-steps
+reference: {hold_s: 1.0e-300}

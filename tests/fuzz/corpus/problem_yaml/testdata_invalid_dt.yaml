@@ -1,0 +1,4 @@
+problem: chamber-sine
+horizon:
+  N: 100
+  dt: -1

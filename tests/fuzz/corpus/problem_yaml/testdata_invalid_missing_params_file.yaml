@@ -1,0 +1,3 @@
+problem: chamber-sine
+model:
+  params_file: params/does_not_exist.yaml

@@ -1,0 +1,2 @@
+problem: chamber-sine
+horizon: {N: 100, dtt: 0.005}

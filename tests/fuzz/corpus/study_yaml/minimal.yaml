@@ -1,0 +1,2 @@
+problems: [joint-1dof]
+solvers: [alddp]
