@@ -421,7 +421,9 @@ RigConfig FromNode(const YAML::Node& root, const std::string& origin, RigConfig 
 RigConfig ParseRigConfig(const std::string& yaml_text, const std::string& origin, const RigConfig& base) {
   std::vector<YAML::Node> docs;
   try {
-    docs = YAML::LoadAll(yaml_text);
+    // Load, not LoadAll: yaml-cpp 0.7's LoadAll never returns on text such as
+    // ",A" (found by fuzz_study_yaml); a second document is then not detected.
+    docs.push_back(YAML::Load(yaml_text));
   } catch (const YAML::ParserException& e) {
     throw std::invalid_argument(
         fmt::format("{}: malformed YAML at line {}, column {}: {}", origin, e.mark.line + 1, e.mark.column + 1, e.msg));
@@ -429,7 +431,14 @@ RigConfig ParseRigConfig(const std::string& yaml_text, const std::string& origin
     throw std::invalid_argument(fmt::format("{}: malformed YAML: {}", origin, e.what()));
   }
   if (docs.size() > 1) throw std::invalid_argument(fmt::format("{}: expected one YAML document, got {}", origin, docs.size()));
-  if (docs.empty() || docs[0].IsNull()) {  // an empty file: all defaults
+  if (docs.empty() || docs[0].IsNull()) {  // an empty file (blank or comments only): all defaults
+    std::istringstream lines(yaml_text);
+    for (std::string line; std::getline(lines, line);) {
+      const auto first = line.find_first_not_of(" \t\r");
+      if (first == std::string::npos || line[first] == '#' || line.compare(first, 3, "---") == 0) continue;
+      throw std::invalid_argument(
+          fmt::format("{}: expected a mapping of rig settings at the top level, got text that is no YAML value", origin));
+    }
     if (auto why = base.Explain(); !why.empty()) Fail(origin, "", why);
     return base;
   }

@@ -86,6 +86,11 @@ TEST(RigConfig, ErrorsNameFileKeyAndExpectation) {
   EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
   EXPECT_NE(e.find("line 3"), std::string::npos) << e;
 
+  // Text yaml-cpp reads as no value (and whose LoadAll never returns): an error, not the defaults.
+  e = ErrorOf(",A");
+  EXPECT_NE(e.find("rig.yaml: expected a mapping of rig settings"), std::string::npos) << e;
+  EXPECT_EQ(ParseRigConfig("# comments only\n---\n").n_act, 40);
+
   e = ErrorOf("rate_hz: fast");
   EXPECT_NE(e.find("rate_hz: expected a finite number > 0 [Hz], got 'fast'"), std::string::npos) << e;
   e = ErrorOf("rate_hz: '200'");
