@@ -2,6 +2,7 @@
 // (40 muscles on 20 joints, real-time pacing) as two processes over UDP on
 // loopback, at 200 Hz and faster; both summaries are read back.
 #include <fmt/format.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <spawn.h>
@@ -40,13 +41,19 @@ int FreeUdpPort() {
   return ntohs(a.sin_port);
 }
 
-pid_t Spawn(const std::vector<std::string>& args) {
+// Starts args with stdout and stderr into `log` (the table stays readable).
+pid_t Spawn(const std::vector<std::string>& args, const std::filesystem::path& log) {
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
   pid_t pid = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0)
-    throw std::runtime_error("bench realtime: cannot start " + args[0]);
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error("bench realtime: cannot start " + args[0]);
   return pid;
 }
 
@@ -80,10 +87,12 @@ nlohmann::json RunAt(double rate, const BenchOptions& o, const std::filesystem::
   const double d = o.realtime_seconds;
   const pid_t mpc = Spawn({o.pneuma_exe, "mpc", "--listen", addr, "--problem", "hand-40", "--solver", "boxddp",
                            "--rate", fmt::format("{}", rate), "--duration", fmt::format("{}", d + 1.0), "--summary",
-                           mpc_summary.string()});
+                           mpc_summary.string()},
+                         dir / fmt::format("mpc_{:.0f}.log", rate));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the controller sets up its solver and binds
   const pid_t rig = Spawn({o.pneuma_exe, "rig", "--controller", addr, "--n-act", "40", "--rate", fmt::format("{}", rate),
-                           "--duration", fmt::format("{}", d), "--summary", rig_summary.string(), "--quiet"});
+                           "--duration", fmt::format("{}", d), "--summary", rig_summary.string(), "--quiet"},
+                         dir / fmt::format("rig_{:.0f}.log", rate));
   const int rig_rc = Wait(rig, d + 30);
   const int mpc_rc = Wait(mpc, 15);
   const nlohmann::json m = ReadJson(mpc_summary), r = ReadJson(rig_summary);

@@ -14,17 +14,19 @@
 namespace pneuma::bench {
 namespace {
 
-// Median time per iteration of cold boxddp solves of p on the given path.
+// Median time per iteration of cold boxddp solves of p on the given path, by
+// the thread's CPU clock: single-threaded work whose fit must not bend with
+// the other load on a shared machine (wall time is in the other figures).
 double PerIteration(const Problem& p, const std::string& separable, int reps, int& iterations) {
   auto solver = MakeSolver("boxddp");
   solver->Set("separable", separable);
   solver->Setup(p);
   std::vector<double> per;
   for (int r = 0; r < reps; ++r) {
-    const double w0 = WallSeconds();
+    const double c0 = ThreadCpuSeconds();
     const SolveResult& res = solver->Solve(p);
     iterations = std::max(1, res.iterations);
-    per.push_back((WallSeconds() - w0) / iterations);
+    per.push_back((ThreadCpuSeconds() - c0) / iterations);
   }
   return Summarize(per).median_s;
 }
@@ -46,6 +48,7 @@ nlohmann::json BenchScaling(const BenchOptions& o) {
     t_n.push_back(t);
     rows_n.push_back({{"N", N}, {"ms_per_iteration", 1e3 * t}, {"iterations", it}});
   }
+  j["clock"] = "thread CPU time";
   j["horizon"] = {{"problem", "chamber-sine, boxddp, cold"}, {"rows", rows_n}, {"exponent", LogLogSlope(ns, t_n)}};
 
   std::vector<double> na, t_block, na_dense, t_dense;

@@ -107,11 +107,12 @@ std::string BenchTable(const nlohmann::json& r) {
     }
   }
   if (f.contains("vs_ipopt")) {
-    out += "\n| vs Ipopt | boxddp ms | ipopt-ms ms | ipopt-dircol ms | ms/boxddp | dircol/boxddp | J gap boxddp-ms |\n"
-           "|---|---|---|---|---|---|---|\n";
+    out += "\n| vs Ipopt | boxddp ms | boxddp warm ms | ipopt-ms ms | ipopt-dircol ms | ms/boxddp | dircol/boxddp | J gap boxddp-ms |\n"
+           "|---|---|---|---|---|---|---|---|\n";
     for (const char* p : {"chamber-sine", "joint-1dof"}) {
       const auto& v = f["vs_ipopt"][p];
-      out += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", p, Num(v["boxddp"]["wall"]["median_ms"]),
+      out += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", p, Num(v["boxddp"]["wall"]["median_ms"]),
+                         Num(v["boxddp_warm"]["wall"]["median_ms"]),
                          Num(v["ipopt-ms"]["wall"]["median_ms"]), Num(v["ipopt-dircol"]["wall"]["median_ms"]),
                          Num(v["ipopt_ms_over_boxddp"]), Num(v["ipopt_dircol_over_boxddp"]), Num(v["boxddp_ms_gap_rel"]));
     }

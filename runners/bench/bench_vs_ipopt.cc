@@ -47,13 +47,25 @@ nlohmann::json Race(const std::string& name, const BenchOptions& o) {
     j[names[i]]["iterations"] = iters[i];
     j[names[i]]["status"] = status[i];
   }
+  // Warm re-solve from the optimum's controls (what a receding-horizon loop
+  // pays when nothing moved): box-DDP only.
+  const Trajectory warm = solvers[0]->Solve(p).traj;
+  std::vector<Sample> tw;
+  int warm_iterations = 0;
+  for (int r = 0; r < (o.quick ? 20 : 200); ++r) {
+    const double w0 = WallSeconds(), c0 = ThreadCpuSeconds();
+    warm_iterations = solvers[0]->Solve(p, &warm).iterations;
+    tw.push_back({WallSeconds() - w0, ThreadCpuSeconds() - c0});
+  }
+  j["boxddp_warm"] = TimingJson(tw);
+  j["boxddp_warm"]["iterations"] = warm_iterations;
   const double ddp = WallStats(t[0]).median_s;
   j["ipopt_ms_over_boxddp"] = WallStats(t[1]).median_s / ddp;
   j["ipopt_dircol_over_boxddp"] = WallStats(t[2]).median_s / ddp;
   j["boxddp_ms_gap_rel"] = std::abs(cost[0] - cost[1]) / std::max(1e-300, std::abs(cost[1]));
   if (o.progress)
-    *o.progress << fmt::format("  {}: boxddp {:.3f} ms, ipopt-ms {:.1f} ms (x{:.0f}), ipopt-dircol {:.1f} ms (x{:.0f}); J gap {:.1e}\n",
-                               name, 1e3 * ddp, 1e3 * WallStats(t[1]).median_s, j["ipopt_ms_over_boxddp"].get<double>(),
+    *o.progress << fmt::format("  {}: boxddp {:.3f} ms (warm {:.3f} ms), ipopt-ms {:.1f} ms (x{:.0f}), ipopt-dircol {:.1f} ms (x{:.0f}); J gap {:.1e}\n",
+                               name, 1e3 * ddp, 1e3 * WallStats(tw).median_s, 1e3 * WallStats(t[1]).median_s, j["ipopt_ms_over_boxddp"].get<double>(),
                                1e3 * WallStats(t[2]).median_s, j["ipopt_dircol_over_boxddp"].get<double>(),
                                j["boxddp_ms_gap_rel"].get<double>());
   return j;
