@@ -61,7 +61,9 @@ constexpr double kArmijo = 0.1;
 template <int N>
 void BoxQpT<N>::Resize(int n) {
   h_mod_.setZero(n, n);
-  if constexpr (N == Eigen::Dynamic) llt_ = Eigen::LLT<Matrix>(n);  // fixed sizes need no sizing
+  // Sized by a factorization in place: Eigen 3.4's LLT(n) leaves m_info
+  // uninitialized, so assigning one is UB (UBSan). Fixed sizes need no sizing.
+  if constexpr (N == Eigen::Dynamic) llt_.compute(Matrix::Identity(n, n));
   free_.setOnes(n);
   old_free_.setOnes(n);
   grad_.setZero(n);

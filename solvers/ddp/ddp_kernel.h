@@ -134,7 +134,9 @@ DdpKernel<NX, NU>::DdpKernel(const Problem& p, int max_n, ControlLimits limits) 
   Qux_.setZero(nu, nx);
   QuxR_.setZero(nu, nx);
   tmp_ux_.setZero(nu, nx);
-  if constexpr (NU == Eigen::Dynamic) llt_ = Eigen::LLT<MatUU>(nu);  // fixed sizes need no sizing
+  // Sized by a factorization in place: Eigen 3.4's LLT(n) leaves m_info
+  // uninitialized, so assigning one is UB (UBSan). Fixed sizes need no sizing.
+  if constexpr (NU == Eigen::Dynamic) llt_.compute(MatUU::Identity(nu, nu));
   box_.Resize(nu);
 }
 

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -52,6 +53,23 @@ std::string TempDir() {
   return mkdtemp(tmpl);
 }
 
+// Waits until `pneuma mpc` reports its socket bound ("mpc: listening"), at
+// most 60 s: a fixed sleep is too short when the controller starts slowly
+// (sanitizer builds, a loaded CI box), and a rig started before it counts the
+// unanswered HELLOs as missed ticks. On timeout the controller is killed.
+bool Listening(pid_t mpc, const std::string& err_path) {
+  for (int i = 0; i < 6000; ++i) {
+    std::ifstream in(err_path);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find("mpc: listening") != std::string::npos) return true;
+    if (waitpid(mpc, nullptr, WNOHANG) == mpc) return false;  // exited before binding
+    usleep(10000);
+  }
+  kill(mpc, SIGKILL);
+  waitpid(mpc, nullptr, 0);
+  return false;
+}
+
 int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 30000; }
 
 TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
@@ -60,7 +78,7 @@ TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
   const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--duration", "5",
                            "--summary", dir + "/mpc.json"},
                           dir + "/mpc.err");
-  usleep(300000);
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
   const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--rate", "200",
                            "--duration", "5", "--summary", dir + "/rig.json"},
                           dir + "/rig.err");
@@ -90,7 +108,7 @@ TEST(MpcUdp, RigVentsWhenTheControllerStops) {
   const std::string dir = TempDir();
   const std::string url = "udp://127.0.0.1:" + std::to_string(Port(1));
   const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine"}, dir + "/mpc.err");
-  usleep(300000);
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
   const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "3",
                            "--summary", dir + "/rig.json", "--log", dir + "/log"},
                           dir + "/rig.err");
@@ -124,7 +142,7 @@ TEST(MpcUdp, SigtermSendsSafeCommandsAndExitsCleanly) {
   const std::string url = "udp://127.0.0.1:" + std::to_string(Port(2));
   const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
                           dir + "/mpc.err");
-  usleep(300000);
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
   const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "2"},
                           dir + "/rig.err");
   usleep(800000);
@@ -147,7 +165,7 @@ TEST(MpcUdp, ControllerSurvivesJunkAndADriverRestart) {
   const std::string url = "udp://127.0.0.1:" + std::to_string(port);
   const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
                           dir + "/mpc.err");
-  usleep(300000);
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
   // A first driver run, with junk datagrams sprayed at the controller meanwhile.
   const pid_t rig1 = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "1.5",
                             "--summary", dir + "/rig1.json"},
