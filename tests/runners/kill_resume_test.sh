@@ -15,14 +15,18 @@ dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 echo "kill_resume: seed $seed, $cycles kill/resume cycles per study (PNEUMA_KILL_SEED, PNEUMA_KILL_CYCLES)"
 
-# --- the studies: many cheap entries, so a kill lands between and inside writes.
+# --- the studies: many cheap entries, so a kill lands between and inside writes
+# (189 compare entries: ~0.6 s uninterrupted on a fast idle machine, room for
+# every kill to land before the end).
 mkdir -p "$dir/problems"
 i=0
 for base in chamber-sine chamber-steps chamber-random; do
   for n in 30 45 60 80 100 120 150; do
-    printf 'problem: %s\nhorizon: {N: %d}\nreference: {seed: %d}\n' "$base" "$n" "$((i + 3))" \
-      >"$dir/problems/p$i.yaml"
-    i=$((i + 1))
+    for s in 0 1 2; do
+      printf 'problem: %s\nhorizon: {N: %d}\nreference: {seed: %d}\n' "$base" "$n" "$((i + 3))" \
+        >"$dir/problems/p$i.yaml"
+      i=$((i + 1))
+    done
   done
 done
 problems=$(cd "$dir/problems" && ls p*.yaml | sort -V | sed 's|^|problems/|' | paste -sd, -)
@@ -85,15 +89,16 @@ PY
 
 # The kill driver: KIND runs killed at seeded random points. A kill point is
 # "once the file has grown by G more lines, then D more seconds" (G, D
-# seeded): progress-based, so the kills land mid-run however loaded the
-# machine is, and D puts some of them inside a write. It polls the file every
+# seeded): progress-based, so the kills land mid-run however fast or loaded
+# the machine is, and D puts some of them inside a write. G is drawn from a
+# share of the entries still missing (with 2 jobs, lines arrive in bursts: the
+# writer keeps entry order), so late cycles still have a run to interrupt. It polls the file every
 # millisecond (python, no forks: a shell loop reacts too late).
 cat >"$dir/kill.py" <<'PY'
 import os, random, signal, subprocess, sys, time
 pneuma, kind, study, out, total, cycles, seed, errdir = sys.argv[1:]
 total, cycles, seed = int(total), int(cycles), int(seed)
 r = random.Random(seed * 1000 + len(kind))
-step = max(1, total // (cycles + 2))
 def lines():
     try:
         with open(out, "rb") as f:
@@ -102,8 +107,9 @@ def lines():
         return 0
 landed = finished = torn = 0
 for c in range(1, cycles + 1):
-    grow, delay, jobs = r.randint(1, step), r.uniform(0, 0.01), c % 2 + 1  # alternate 1 and 2 parallel jobs
     start = lines()
+    share = max(1, (total - start) // (3 * (cycles - c + 1)))
+    grow, delay, jobs = r.randint(1, share), r.uniform(0, 0.003), c % 2 + 1  # alternate 1 and 2 parallel jobs
     with open(f"{errdir}/err_{c}.txt", "w") as err:
         p = subprocess.Popen([pneuma, kind, study, "--out", out, "--quiet", "--jobs", str(jobs)],
                              stdout=subprocess.DEVNULL, stderr=err)
