@@ -31,13 +31,17 @@ class Policy {
   double t0() const { return t0_; }
   double t_end() const { return t0_ + N_ * dt_; }
   uint64_t stamp_ns() const { return stamp_ns_; }  ///< when the state it used was taken
+  /// When the planner published it (same clock as stamp_ns): ready - stamp is
+  /// the policy lag, state received to policy ready.
+  void MarkReady(uint64_t ready_ns) { ready_ns_ = ready_ns; }
+  uint64_t ready_ns() const { return ready_ns_; }
   int N() const { return N_; }
   void Clear() { N_ = 0; }
 
  private:
   int N_ = 0, nx_ = 0, nu_ = 0;
   double t0_ = 0, dt_ = 0;
-  uint64_t stamp_ns_ = 0;
+  uint64_t stamp_ns_ = 0, ready_ns_ = 0;
   void ResizeBuffers(int max_n);
   std::vector<Eigen::VectorXd> u_, x_;
   Gains K_;

@@ -107,7 +107,12 @@ nlohmann::json RunAt(double rate, const BenchOptions& o, const std::filesystem::
     j["mpc_late_replies"] = m.value("late_replies", 0);
     j["reply_us"] = {{"p50", m.value("reply_us_p50", 0.0)}, {"p99", m.value("reply_us_p99", 0.0)},
                      {"max", m.value("reply_us_max", 0.0)}};
+    // Lag: state received -> policy published; age: -> the first reply using it
+    // (at least one tick later: a policy is first used by the next STATE).
     j["policy_lag_ms"] = {{"p50", m.value("policy_lag_ms_p50", 0.0)}, {"p99", m.value("policy_lag_ms_p99", 0.0)}};
+    j["policy_first_use_age_ms"] = {{"p50", m.value("policy_first_use_age_ms_p50", 0.0)},
+                                    {"p99", m.value("policy_first_use_age_ms_p99", 0.0)}};
+    j["reply_scheduling"] = m.value("reply_scheduling", "");
     j["plans"] = m.value("plans", 0);
     j["planner_overruns"] = m.value("planner_overruns", 0);
     j["rig_plant_us"] = r.value("plant_us", nlohmann::json());

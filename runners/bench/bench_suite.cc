@@ -142,17 +142,19 @@ std::string BenchTable(const nlohmann::json& r) {
                          Num(row["max_error_kPa"]));
   }
   if (f.contains("realtime")) {
-    out += "\n| rate Hz | ticks | deadline misses | reply us p50/p99/max | policy lag ms p50/p99 | planner overruns |\n"
-           "|---|---|---|---|---|---|\n";
+    out += "\n| rate Hz | ticks | deadline misses | reply us p50/p99/max | policy lag ms p50/p99 | age at first use ms "
+           "p50/p99 | planner overruns | reply thread |\n|---|---|---|---|---|---|---|---|\n";
     for (const auto& row : f["realtime"]["rows"]) {
       if (!row.contains("reply_us")) {
-        out += fmt::format("| {} | failed: {} | | | | |\n", Num(row["rate_hz"]), row.value("error", ""));
+        out += fmt::format("| {} | failed: {} | | | | | | |\n", Num(row["rate_hz"]), row.value("error", ""));
         continue;
       }
-      out += fmt::format("| {} | {} | {} | {}/{}/{} | {}/{} | {} of {} |\n", Num(row["rate_hz"]), row["ticks"].dump(),
-                         row["deadline_misses"].dump(), Num(row["reply_us"]["p50"]), Num(row["reply_us"]["p99"]),
-                         Num(row["reply_us"]["max"]), Num(row["policy_lag_ms"]["p50"]), Num(row["policy_lag_ms"]["p99"]),
-                         row["planner_overruns"].dump(), row["plans"].dump());
+      const nlohmann::json age = row.value("policy_first_use_age_ms", nlohmann::json{{"p50", 0}, {"p99", 0}});
+      out += fmt::format("| {} | {} | {} | {}/{}/{} | {}/{} | {}/{} | {} of {} | {} |\n", Num(row["rate_hz"]),
+                         row["ticks"].dump(), row["deadline_misses"].dump(), Num(row["reply_us"]["p50"]),
+                         Num(row["reply_us"]["p99"]), Num(row["reply_us"]["max"]), Num(row["policy_lag_ms"]["p50"]),
+                         Num(row["policy_lag_ms"]["p99"]), Num(age["p50"]), Num(age["p99"]), row["planner_overruns"].dump(),
+                         row["plans"].dump(), row.value("reply_scheduling", ""));
     }
   }
   return out;

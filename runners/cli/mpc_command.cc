@@ -40,6 +40,7 @@ struct MpcOptions {
   double disturbance_gain = 0.0;
   double duration = 0;
   double rate = 200;
+  int rt_priority = 20;  // SCHED_FIFO of the reply thread; 0: none
   std::string log, summary;
   std::vector<std::string> sets;
   bool sync = false;
@@ -104,6 +105,7 @@ void RunMpc(const MpcOptions& o) {
   lo.log_path = o.log;
   lo.synchronous_planning = o.sync;
   lo.stop = &g_stop;
+  lo.rt_priority = o.rt_priority;
   std::string host = FormatUdpUrl(PeerAddress{listen.ip, 0});
   host = host.substr(0, host.rfind(':'));
   lo.on_bound = [](int port, void* h) {
@@ -132,10 +134,10 @@ void RunMpc(const MpcOptions& o) {
   j["started_mono_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(started).count();
   if (!planner_faults.empty()) j["planner_faults_injected"] = PlannerFaultsJson(planner_faults);
   fmt::print(stderr, "mpc: {} states answered, {} late, {} safe replies, reply latency p50/p99/max {:.0f}/{:.0f}/{:.0f} us, "
-             "policy lag p50/p99 {:.2f}/{:.2f} ms, planner failures {}\n"
+             "policy lag (state to policy ready) p50/p99 {:.2f}/{:.2f} ms, planner failures {}, reply thread {}\n"
              "mpc: {} hellos, {} dropped {}, FAULTs sent {} (suppressed {}), received {}\n",
              s.states_answered, s.late_replies, s.safe_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max,
-             s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
+             s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.reply_scheduling, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
              s.faults_suppressed, s.faults_received);
   std::cout << j.dump() << std::endl;
   if (!o.summary.empty()) std::ofstream(o.summary) << j.dump(2) << "\n";
@@ -163,6 +165,10 @@ void AddMpcCommand(CLI::App& app) {
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
   cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");
   cmd->add_option("--rate", o->rate, "Loop rate announced in HELLO replies [Hz]");
+  cmd->add_option("--rt-priority", o->rt_priority,
+                  "SCHED_FIFO priority of the reply thread, 1..99 (default 20; 0: normal scheduling). "
+                  "Without CAP_SYS_NICE a warning, and the normal policy")
+      ->check(CLI::Range(0, 99));
   cmd->add_option("--log", o->log, "Per-tick JSONL log");
   cmd->add_option("--summary", o->summary, "Write the end-of-run summary JSON here");
   cmd->add_option("--set", o->sets, "Solver setting key=value (repeatable)");

@@ -148,6 +148,7 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   lo.listen = "udp://127.0.0.1:0";
   lo.duration_s = duration;
   lo.rate_hz = 200;
+  lo.rt_priority = 20;  // as `pneuma mpc` (a warning without the privilege)
   lo.on_bound = [](int port, void* c) { static_cast<Ctx*>(c)->port = port; };
   lo.on_bound_ctx = &ctx;
   // The rig, a separate process, is started once the controller is bound.
@@ -180,7 +181,7 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   j["date"] = UtcNow();
   const double mean_rmse = s.rmse_kPa.empty() ? 0 : std::accumulate(s.rmse_kPa.begin(), s.rmse_kPa.end(), 0.0) / s.rmse_kPa.size();
   fmt::print("hand-40 over UDP, {:.0f} s at 200 Hz: {} STATEs answered, {} late, reply latency p50/p99/max "
-             "{:.0f}/{:.0f}/{:.0f} us, policy lag p50/p99 {:.1f}/{:.1f} ms, planner overruns {}/{}, mean RMSE {:.2f} kPa\n",
+             "{:.0f}/{:.0f}/{:.0f} us, policy lag (state to policy ready) p50/p99 {:.1f}/{:.1f} ms, planner overruns {}/{}, mean RMSE {:.2f} kPa\n",
              duration, s.states_answered, s.late_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max, s.lag_ms_p50,
              s.lag_ms_p99, s.planner_overruns, s.plans, mean_rmse);
   AppendJsonLine(out, j);

@@ -14,6 +14,12 @@ double Seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// The clock of PlantSample::received_ns in the UDP loop (CLOCK_MONOTONIC).
+uint64_t SteadyNs() {
+  return static_cast<uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+}
+
 }  // namespace
 
 MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver> solver, MpcSettings settings)
@@ -124,6 +130,7 @@ void MpcController::Plan(const PlantSample& s) {
       have_warm_ = true;
       Policy& slot = policies_.WriteSlot();
       slot.Assign(r, problem_.N, s.t, problem_.dt, s.received_ns);
+      slot.MarkReady(SteadyNs());
       policies_.Publish();
     }
   } catch (const std::exception&) {
@@ -157,7 +164,8 @@ ReplyOutcome MpcController::Reply(const PlantSample& s, uint64_t now_ns, double*
     if (policy.stamp_ns() != last_policy_stamp_) {
       last_policy_stamp_ = policy.stamp_ns();
       out.first_use_of_policy = true;
-      out.policy_lag_ns = out.policy_age_ns;
+      out.policy_first_use_age_ns = out.policy_age_ns;
+      out.policy_lag_ns = policy.ready_ns() > policy.stamp_ns() ? policy.ready_ns() - policy.stamp_ns() : 0;
     }
   }
   for (int a = 0; a < n_act_; ++a) {

@@ -25,7 +25,10 @@ struct ReplyOutcome {
   uint16_t flags = 0;
   uint64_t policy_age_ns = 0;      ///< now - the policy's sample time (0 without a policy)
   bool first_use_of_policy = false;  ///< this reply is the first from a new policy
-  uint64_t policy_lag_ns = 0;      ///< when first_use: now - that policy's sample time
+  /// When first_use: that policy's ready time - its sample time (state
+  /// received to policy published: the planner's wait plus its solve).
+  uint64_t policy_lag_ns = 0;
+  uint64_t policy_first_use_age_ns = 0;  ///< when first_use: now - that policy's sample time
 };
 
 }  // namespace pneuma

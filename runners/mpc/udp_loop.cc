@@ -11,6 +11,7 @@
 #include "hardware/rate_limiter.h"
 #include "hardware/udp.h"
 #include "hardware/wire_protocol.h"
+#include "runners/mpc/realtime_priority.h"
 
 namespace pneuma {
 namespace {
@@ -54,7 +55,11 @@ nlohmann::json UdpLoopSummary::ToJson() const {
           {"plans", plans},                     {"planner_overruns", planner_overruns},
           {"reply_us_p50", reply_us_p50},       {"reply_us_p99", reply_us_p99},
           {"reply_us_max", reply_us_max},       {"policy_lag_ms_p50", lag_ms_p50},
-          {"policy_lag_ms_p99", lag_ms_p99},    {"rmse_kPa", rmse_kPa},
+          {"policy_lag_ms_p99", lag_ms_p99},
+          {"policy_first_use_age_ms_p50", first_use_age_ms_p50},
+          {"policy_first_use_age_ms_p99", first_use_age_ms_p99},
+          {"reply_scheduling", reply_scheduling},
+          {"rmse_kPa", rmse_kPa},
           {"max_error_kPa", max_error_kPa},
           {"states", {{"newer", states_newer}, {"duplicate", states_duplicate}, {"older", states_older}}},
           {"past_horizon_replies", past_horizon_replies},
@@ -84,9 +89,10 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   const double period_us = 1e6 / o.rate_hz;
   // Everything the loop records is sized up front.
   const size_t capacity = static_cast<size_t>(std::max(1.0, (o.duration_s > 0 ? o.duration_s : 600) * o.rate_hz * 1.2)) + 1000;
-  std::vector<double> reply_us, lag_ms;
+  std::vector<double> reply_us, lag_ms, first_use_age_ms;
   reply_us.reserve(capacity);
   lag_ms.reserve(capacity);
+  first_use_age_ms.reserve(capacity);
   std::vector<TickRecord> ticks;
   std::vector<float> tick_p, tick_u, tick_pdes;
   if (!o.log_path.empty()) {
@@ -112,6 +118,12 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   bool planner_failing = false;
   FaultMessage planner_fault;
   if (!o.synchronous_planning) c.StartPlanner();
+  // After the planner started: it keeps the normal policy (no inheritance).
+  if (const std::string why = RaiseThreadToRealtime(o.rt_priority); !why.empty())
+    fmt::print(stderr, "mpc: warning: reply thread stays {} ({}); replies can wait for a busy core. "
+               "Run with CAP_SYS_NICE (or as root), or pass --rt-priority 0 to ask for none.\n",
+               ThreadSchedulingName(), why);
+  summary.reply_scheduling = ThreadSchedulingName();
   for (;;) {
     if (o.stop && o.stop->load()) break;
     // Duration counts plant time (lockstep drivers run faster than the wall
@@ -171,7 +183,10 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       if (action.safe_mask != 0) ++summary.bad_sensor_replies;
       if (latency_us > period_us) ++summary.late_replies;
       if (reply_us.size() < reply_us.capacity()) reply_us.push_back(latency_us);
-      if (r.first_use_of_policy && lag_ms.size() < lag_ms.capacity()) lag_ms.push_back(r.policy_lag_ns * 1e-6);
+      if (r.first_use_of_policy && lag_ms.size() < lag_ms.capacity()) {
+        lag_ms.push_back(r.policy_lag_ns * 1e-6);
+        first_use_age_ms.push_back(r.policy_first_use_age_ns * 1e-6);
+      }
       last_peer = action.to;
       have_peer = true;
       last_seq = cmd.header.seq;
@@ -261,6 +276,8 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   summary.reply_us_max = reply_us.empty() ? 0 : reply_us.back();
   summary.lag_ms_p50 = Percentile(lag_ms, 0.5);
   summary.lag_ms_p99 = Percentile(lag_ms, 0.99);
+  summary.first_use_age_ms_p50 = Percentile(first_use_age_ms, 0.5);
+  summary.first_use_age_ms_p99 = Percentile(first_use_age_ms, 0.99);
   for (int a = 0; a < n; ++a) {
     summary.rmse_kPa.push_back(err_count[a] ? std::sqrt(sq[a] / err_count[a]) : 0.0);
     summary.max_error_kPa.push_back(max_err[a]);

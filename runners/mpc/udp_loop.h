@@ -21,6 +21,9 @@ struct UdpLoopOptions {
   std::string log_path;         ///< per-tick JSONL log (written at the end)
   bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
   const std::atomic<bool>* stop = nullptr;
+  /// SCHED_FIFO priority of the reply thread (the caller's), 1..99; 0 keeps
+  /// the normal policy. Refused (no privilege): a warning, the loop runs on.
+  int rt_priority = 0;
   /// Minimum gap between two FAULT 2 (planner failure) messages [ns].
   int64_t planner_fault_interval_ns = 1000000000;
   /// Called once bound, with the actual port (tests bind port 0).
@@ -44,7 +47,9 @@ struct UdpLoopSummary {
   uint64_t faults_suppressed = 0;      ///< held back by the rate limits (every kind)
   nlohmann::json drops = nlohmann::json::object();  ///< the session's drop counters by reason
   double reply_us_p50 = 0, reply_us_p99 = 0, reply_us_max = 0;
-  double lag_ms_p50 = 0, lag_ms_p99 = 0;
+  double lag_ms_p50 = 0, lag_ms_p99 = 0;  ///< policy lag: state received -> policy published
+  double first_use_age_ms_p50 = 0, first_use_age_ms_p99 = 0;  ///< state received -> first reply using it
+  std::string reply_scheduling;  ///< the reply thread's policy, e.g. "SCHED_FIFO 20"
   std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator
   nlohmann::json ToJson() const;
 };

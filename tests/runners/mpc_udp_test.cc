@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/timing_scale.h"
+
 namespace {
 
 const std::string kPneuma = std::string(PNEUMA_BINARY_DIR) + "/pneuma";
@@ -99,6 +101,10 @@ TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
   EXPECT_GE(r["commands_in_time"].get<uint64_t>(), ticks * 99 / 100);
   EXPECT_LE(r["missed_ticks"].get<uint64_t>(), ticks / 100);
   EXPECT_EQ(r["watchdog_trips"].get<uint64_t>(), 0u);
+  // A policy is ready before its first use, which waits for the next STATE.
+  EXPECT_GT(m["policy_lag_ms_p50"].get<double>(), 0.0);
+  EXPECT_LE(m["policy_lag_ms_p50"].get<double>(), m["policy_first_use_age_ms_p50"].get<double>());
+  EXPECT_FALSE(m["reply_scheduling"].get<std::string>().empty());
   // Loose: the tracking works over the wire (the strict figures are benchmarks).
   EXPECT_LT(m["rmse_kPa"][0].get<double>(), 15.0);
   std::filesystem::remove_all(dir);
@@ -143,9 +149,11 @@ TEST(MpcUdp, SigtermSendsSafeCommandsAndExitsCleanly) {
   const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
                           dir + "/mpc.err");
   ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
-  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration", "2"},
+  // Mid-run: the rig starts (slower in sanitizer builds, hence the scale) and runs.
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration",
+                           std::to_string(2 * pneuma_test::kTimingScale)},
                           dir + "/rig.err");
-  usleep(800000);
+  usleep(800000 * pneuma_test::kTimingScale);
   kill(mpc, SIGTERM);
   EXPECT_EQ(Wait(mpc), 0) << "SIGTERM is a clean shutdown";
   Wait(rig);
