@@ -59,10 +59,17 @@ T ParametricPressureRate(const ParametricParams& c, const T& p, const T& u, cons
   return (SteadyPressure(c, u, p_c, p_r) - p) * RelaxationRate(c, u) / tau + c.c5 * vdot_cm3 * p / tau;
 }
 
-/// Exact zero-order-hold step over dt [s]: stable for any dt when the rate is positive.
+/// The exact step is affine in p: p_next = decay(u) p + forced(u).
 template <class T>
-T ParametricExactStep(const ParametricParams& c, const T& p, const T& u, const ActuatorInputs& in,
-                      double p_c, double p_r, double dt) {
+struct ParametricStepParts {
+  T decay, forced;
+};
+
+/// decay and forced of the exact zero-order-hold step over dt [s]. Apart,
+/// derivatives need only seed u (d p_next / d p = decay).
+template <class T>
+ParametricStepParts<T> ParametricExactStepParts(const ParametricParams& c, const T& u, const ActuatorInputs& in,
+                                                double p_c, double p_r, double dt) {
   using std::exp;
   const double v_cm3 = in.v * 1e6, vdot_cm3 = in.v_dot * 1e6;
   const double tau = 1.0 + c.c6 * v_cm3;
@@ -77,7 +84,15 @@ T ParametricExactStep(const ParametricParams& c, const T& p, const T& u, const A
   } else {
     gain = dt * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)));
   }
-  return p * decay + SteadyPressure(c, u, p_c, p_r) * r / tau * gain;
+  return {decay, T(SteadyPressure(c, u, p_c, p_r) * r / tau * gain)};
+}
+
+/// Exact zero-order-hold step over dt [s]: stable for any dt when the rate is positive.
+template <class T>
+T ParametricExactStep(const ParametricParams& c, const T& p, const T& u, const ActuatorInputs& in,
+                      double p_c, double p_r, double dt) {
+  const ParametricStepParts<T> s = ParametricExactStepParts(c, u, in, p_c, p_r, dt);
+  return p * s.decay + s.forced;
 }
 
 }  // namespace pneuma

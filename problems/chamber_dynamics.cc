@@ -24,14 +24,22 @@ class ChamberMap : public Dynamics {
     xn[1] = u[0];
   }
   void StepDiff(const StageView& s, ConstVec x, ConstVec u, Vec xn, Mat fx, Mat fu, DynamicsData&) const override {
-    const Dual<2> p = self().PressureAt(SeedDual<2>(x[0], 0), SeedDual<2>(u[0], 1), s);
-    xn[0] = p.value();
+    double dp = 0, du = 0;
+    xn[0] = self().PressureDiff(x[0], u[0], s, dp, du);
     xn[1] = u[0];
-    fx(0, 0) = p.derivatives()(0);
+    fx(0, 0) = dp;
     fx(0, 1) = 0;
     fx(1, 0) = fx(1, 1) = 0;
-    fu(0, 0) = p.derivatives()(1);
+    fu(0, 0) = du;
     fu(1, 0) = 1;
+  }
+  /// P and its derivatives in p and u, by forward-mode AD in both. A model
+  /// with more structure shadows it (ParametricChamber).
+  double PressureDiff(double p, double u, const StageView& s, double& dp, double& du) const {
+    const Dual<2> r = self().PressureAt(SeedDual<2>(p, 0), SeedDual<2>(u, 1), s);
+    dp = r.derivatives()(0);
+    du = r.derivatives()(1);
+    return r.value();
   }
   bool HasStepHessian() const override { return true; }
   void StepHessian(const StageView& s, ConstVec x, ConstVec u, ConstVec lambda, Mat H, DynamicsData&) const override {
@@ -74,6 +82,17 @@ class ParametricChamber final : public ChamberMap<ParametricChamber> {
   T PressureAt(const T& p, const T& u, const StageView& s) const {
     const ActuatorInputs& in = s.exo[0];
     return ParametricExactStep(c_, p, u, in, in.p_c / kPaPerMPa, in.p_r / kPaPerMPa, s.dt);
+  }
+  // The step is affine in p: AD in u alone (one derivative instead of two
+  // through exp, sqrt and the divisions), d/dp = decay. The planner's
+  // derivative pass is most of its model work.
+  double PressureDiff(double p, double u, const StageView& s, double& dp, double& du) const {
+    const ActuatorInputs& in = s.exo[0];
+    const ParametricStepParts<Dual<1>> parts =
+        ParametricExactStepParts(c_, SeedDual<1>(u, 0), in, in.p_c / kPaPerMPa, in.p_r / kPaPerMPa, s.dt);
+    dp = parts.decay.value();
+    du = p * parts.decay.derivatives()(0) + parts.forced.derivatives()(0);
+    return p * parts.decay.value() + parts.forced.value();
   }
   template <class T>
   T RateAt(const T& p, const T& u, const StageView& s) const {

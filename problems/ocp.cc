@@ -57,28 +57,73 @@ void Problem::SetStartTime(double start) { SetStartTime(start, nullptr); }
 
 void Problem::SetStartTime(double start, const ActuatorInputs* held) {
   t0 = start;
-  const int ne = n_exo(), nr = n_ref();
   if (separable()) {
-    // Gather the blocks' samples into the stacked arrays (same node-major order).
-    int eo = 0, ro = 0;
+    int eo = 0;
     for (Problem& b : blocks) {
       b.SetStartTime(start, held ? held + eo : nullptr);
-      const int bne = b.n_exo(), bnr = b.n_ref();
-      for (int k = 0; k <= N; ++k) {
-        for (int a = 0; a < bne; ++a) exo[static_cast<size_t>(k) * ne + eo + a] = b.exo[static_cast<size_t>(k) * bne + a];
-        for (int j = 0; j < bnr; ++j) ref[static_cast<size_t>(k) * nr + ro + j] = b.ref[static_cast<size_t>(k) * bnr + j];
-      }
-      eo += bne;
-      ro += bnr;
+      eo += b.n_exo();
     }
+    GatherBlockSamples();
     return;
   }
+  SampleNodes(held);
+}
+
+void Problem::AdvanceStartTime(double start, const ActuatorInputs* held) {
+  const double steps = (start - t0) / dt;
+  const long m = std::lround(steps);
+  // Whole steps only (a driver's clock in integer ns gives |steps - m| ~ 1e-13).
+  if (!(m >= 1 && m <= N && std::abs(steps - static_cast<double>(m)) < 1e-9)) {
+    SetStartTime(start, held);
+    return;
+  }
+  t0 = start;
+  if (separable()) {
+    int eo = 0;
+    for (Problem& b : blocks) {
+      b.AdvanceStartTime(start, held ? held + eo : nullptr);
+      eo += b.n_exo();
+    }
+    GatherBlockSamples();
+    return;
+  }
+  // References move forward; the inputs are refreshed at every node (held
+  // or sampled: exo may hold the last call's held values, not samples).
+  const size_t nr = n_ref(), shift = static_cast<size_t>(m);
+  std::copy(ref.begin() + shift * nr, ref.end(), ref.begin());
+  const int ne = n_exo(), first_new = N + 1 - static_cast<int>(m);
+  for (int k = 0; k <= N; ++k) {
+    ActuatorInputs* node_exo = exo.data() + static_cast<size_t>(k) * ne;
+    if (ne > 0 && held) std::copy(held, held + ne, node_exo);
+    else if (ne > 0 && exogenous) exogenous->At(t0 + k * dt, node_exo);
+    if (k >= first_new)
+      for (size_t j = 0; j < nr; ++j) ref[static_cast<size_t>(k) * nr + j] = references[j]->At(t0 + k * dt);
+  }
+}
+
+void Problem::SampleNodes(const ActuatorInputs* held) {
+  const int ne = n_exo(), nr = n_ref();
   for (int k = 0; k <= N; ++k) {
     const double t = t0 + k * dt;
     ActuatorInputs* node_exo = exo.data() + static_cast<size_t>(k) * ne;
     if (ne > 0 && held) std::copy(held, held + ne, node_exo);
     else if (ne > 0 && exogenous) exogenous->At(t, node_exo);
     for (int j = 0; j < nr; ++j) ref[static_cast<size_t>(k) * nr + j] = references[j]->At(t);
+  }
+}
+
+// The stacked arrays keep the blocks' samples in node-major order.
+void Problem::GatherBlockSamples() {
+  const int ne = n_exo(), nr = n_ref();
+  int eo = 0, ro = 0;
+  for (const Problem& b : blocks) {
+    const int bne = b.n_exo(), bnr = b.n_ref();
+    for (int k = 0; k <= N; ++k) {
+      for (int a = 0; a < bne; ++a) exo[static_cast<size_t>(k) * ne + eo + a] = b.exo[static_cast<size_t>(k) * bne + a];
+      for (int j = 0; j < bnr; ++j) ref[static_cast<size_t>(k) * nr + ro + j] = b.ref[static_cast<size_t>(k) * bnr + j];
+    }
+    eo += bne;
+    ro += bnr;
   }
 }
 

@@ -66,6 +66,13 @@ struct Problem {
   /// Same, with the inputs held at `held` (n_exo() entries) instead of sampled:
   /// SetStartTime + HoldInputs in one pass (the MPC planner's per-tick update).
   void SetStartTime(double t0, const ActuatorInputs* held);
+  /// Same result as SetStartTime(t0, held) (to rounding of the sample
+  /// times), cheaper for a receding horizon: when t0 is 1..N whole steps
+  /// after the current start, the overlapping nodes' reference samples move
+  /// forward and only the new tail is sampled (inputs: every node, as
+  /// SetStartTime). So ref must hold the samples of the current start (not
+  /// edited since); otherwise call SetStartTime.
+  void AdvanceStartTime(double t0, const ActuatorInputs* held);
   /// Sets x0, and each block's slice of it. Allocation-free.
   void SetInitialState(ConstVec x);
   /// Holds measured inputs over the whole horizon: inputs[a] for actuator a
@@ -84,6 +91,10 @@ struct Problem {
   double MaxViolation(const Trajectory& traj) const;
   /// Total number of path-constraint rows over the horizon.
   int ConstraintRows() const;
+
+ private:
+  void GatherBlockSamples();  ///< the blocks' exo/ref into the stacked arrays
+  void SampleNodes(const ActuatorInputs* held);  ///< every node at t0 (inputs held when given)
 };
 
 /// Stacks independent problems into one dense problem that keeps them as blocks.

@@ -1,6 +1,9 @@
 #pragma once
-// A persistent pool that runs f(i) for i in [0, n) with a static assignment
-// (worker w takes i = w, w + T, ...), so results never depend on timing.
+// A persistent pool that runs f(i) for i in [0, n). Workers take the next
+// index as they come free (blocks differ in their iteration counts, a static
+// split left one thread idle at the end); f(i) must depend on i only (each
+// block has its own solver), so results never depend on timing.
+#include <atomic>
 #include <condition_variable>
 #include <functional>
 #include <mutex>
@@ -21,13 +24,15 @@ class BlockPool {
   void Run(int n, const std::function<void(int)>& f);
 
  private:
-  void Worker(int w);
+  void Worker();
+  void Drain();  ///< runs f(next++) until none is left
   int threads_;
   std::vector<std::thread> workers_;
   std::mutex mu_;
   std::condition_variable start_cv_, done_cv_;
   const std::function<void(int)>* task_ = nullptr;
   int n_ = 0;
+  std::atomic<int> next_{0};
   long generation_ = 0;
   int pending_ = 0;
   bool stop_ = false;

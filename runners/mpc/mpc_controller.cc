@@ -100,7 +100,10 @@ void MpcController::Plan(const PlantSample& s) {
     x0_[2 * a + 1] = last_u_[a].load();
     if (!bad) inputs_[a] = ActuatorInputs{s.v[a], s.v_dot[a], s.p_c, s.p_r};
   }
-  problem_.SetStartTime(s.t, inputs_.data());
+  // Receding horizon: reuse the overlapping reference samples, unless the
+  // offset-free shift edited them last time.
+  if (gain > 0) problem_.SetStartTime(s.t, inputs_.data());
+  else problem_.AdvanceStartTime(s.t, inputs_.data());
   problem_.SetInitialState(x0_);
   if (gain > 0) ShiftReferences();
   last_x_model_ = x0_;

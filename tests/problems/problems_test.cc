@@ -659,6 +659,39 @@ TEST(Horizon, SetStartTimeShiftsTheSamplesByOneNode) {
   }
 }
 
+// The receding-horizon shortcut gives what a full resample gives: shifts of
+// 1, 2 and N steps (reused samples), 0.5 and N + 1 steps (full resample),
+// sampled and held inputs, stacked blocks included.
+TEST(Horizon, AdvanceStartTimeEqualsAFullResample) {
+  for (const auto& sp : ShippedProblems()) {
+    SCOPED_TRACE(sp.name);
+    Problem fast = Build(sp.name), full = Build(sp.name);
+    std::vector<ActuatorInputs> held(static_cast<size_t>(fast.n_exo()));
+    for (size_t a = 0; a < held.size(); ++a) held[a] = ActuatorInputs{(4 + a) * 1e-6, 1e-7 * a, 6e5, 1e5};
+    const double shifts[] = {1, 1, 2, 0.5, 1, static_cast<double>(fast.N), 1, static_cast<double>(fast.N + 1), 3};
+    int step = 0;
+    for (const double m : shifts) {
+      for (const bool hold : {false, true}) {
+        SCOPED_TRACE(testing::Message() << "shift " << m << (hold ? " held" : " sampled") << ", step " << ++step);
+        const double t = fast.t0 + m * fast.dt;
+        fast.AdvanceStartTime(t, hold ? held.data() : nullptr);
+        full.SetStartTime(t, hold ? held.data() : nullptr);
+        ASSERT_EQ(fast.t0, full.t0);
+        ASSERT_EQ(fast.ref.size(), full.ref.size());
+        for (size_t i = 0; i < full.ref.size(); ++i) ASSERT_NEAR(fast.ref[i], full.ref[i], 1e-12) << "ref " << i;
+        for (size_t i = 0; i < full.exo.size(); ++i) {
+          ASSERT_NEAR(fast.exo[i].v, full.exo[i].v, 1e-18) << "exo " << i;
+          ASSERT_NEAR(fast.exo[i].v_dot, full.exo[i].v_dot, 1e-15) << "exo " << i;
+          ASSERT_EQ(fast.exo[i].p_c, full.exo[i].p_c) << "exo " << i;
+        }
+        for (size_t b = 0; b < full.blocks.size(); ++b)
+          for (size_t i = 0; i < full.blocks[b].ref.size(); ++i)
+            ASSERT_NEAR(fast.blocks[b].ref[i], full.blocks[b].ref[i], 1e-12) << "block " << b << " ref " << i;
+      }
+    }
+  }
+}
+
 TEST(Horizon, ResampleFollowsANewHorizonLength) {
   Problem p = Build("chamber-sine");
   p.N = 10;
