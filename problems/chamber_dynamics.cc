@@ -4,6 +4,7 @@
 
 #include "models/autodiff.h"
 #include "models/cvodes_chamber.h"
+#include "models/tangent.h"
 
 namespace pneuma {
 namespace {
@@ -18,6 +19,7 @@ class ChamberMap : public Dynamics {
   int nx() const override { return 2; }
   int nu() const override { return 1; }
   int n_exo() const override { return 1; }
+  bool StepDiffRollsOutLikeStep() const override { return true; }  // AD values: the double arithmetic
 
   void Step(const StageView& s, ConstVec x, ConstVec u, Vec xn, DynamicsData&) const override {
     xn[0] = self().PressureAt(x[0], u[0], s);
@@ -88,11 +90,11 @@ class ParametricChamber final : public ChamberMap<ParametricChamber> {
   // derivative pass is most of its model work.
   double PressureDiff(double p, double u, const StageView& s, double& dp, double& du) const {
     const ActuatorInputs& in = s.exo[0];
-    const ParametricStepParts<Dual<1>> parts =
-        ParametricExactStepParts(c_, SeedDual<1>(u, 0), in, in.p_c / kPaPerMPa, in.p_r / kPaPerMPa, s.dt);
-    dp = parts.decay.value();
-    du = p * parts.decay.derivatives()(0) + parts.forced.derivatives()(0);
-    return p * parts.decay.value() + parts.forced.value();
+    const ParametricStepParts<Tangent> parts =
+        ParametricExactStepParts(c_, SeedTangent(u), in, in.p_c / kPaPerMPa, in.p_r / kPaPerMPa, s.dt);
+    dp = parts.decay.v;
+    du = p * parts.decay.d + parts.forced.d;
+    return p * parts.decay.v + parts.forced.v;
   }
   template <class T>
   T RateAt(const T& p, const T& u, const StageView& s) const {
@@ -190,6 +192,7 @@ class JointMap final : public Dynamics {
   int nx() const override { return 6; }
   int nu() const override { return 2; }
   int n_exo() const override { return 2; }
+  bool StepDiffRollsOutLikeStep() const override { return true; }  // one Advance template, AD values
 
   // z = [th, th_dot, p1, p2, u1, u2]: the variables the continuous step depends on.
   template <class T>
@@ -297,6 +300,7 @@ class LinearDynamics final : public Dynamics {
     xn.noalias() = A_ * x;
     xn.noalias() += B_ * u;
   }
+  bool StepDiffRollsOutLikeStep() const override { return true; }  // StepDiff calls Step
   void StepDiff(const StageView& s, ConstVec x, ConstVec u, Vec xn, Mat fx, Mat fu, DynamicsData& d) const override {
     Step(s, x, u, xn, d);
     fx = A_;

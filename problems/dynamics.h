@@ -45,6 +45,11 @@ class Dynamics {
   /// x_next and the Jacobians fx = dF/dx (nx x nx), fu = dF/du (nx x nu).
   virtual void StepDiff(const StageView& s, ConstVec x, ConstVec u, Vec x_next, Mat fx, Mat fu,
                         DynamicsData& d) const = 0;
+  /// True when StepDiff's x_next is bit for bit Step's (the same arithmetic,
+  /// as forward-mode AD gives): a solver may then roll out with StepDiff and
+  /// keep the states as the rollout of F. False (the default) for adaptive
+  /// integrators, whose sensitivities change the steps they take.
+  virtual bool StepDiffRollsOutLikeStep() const { return false; }
   /// Second derivatives of lambda^T F over z = [x; u]: H is (nx+nu) x (nx+nu).
   virtual bool HasStepHessian() const { return false; }
   virtual void StepHessian(const StageView& s, ConstVec x, ConstVec u, ConstVec lambda, Mat H,

@@ -22,6 +22,11 @@ class StackedDynamics final : public Dynamics {
   int nx() const override { return L_.x.back(); }
   int nu() const override { return L_.u.back(); }
   int n_exo() const override { return L_.exo.back(); }
+  bool StepDiffRollsOutLikeStep() const override {
+    for (const auto& b : b_)
+      if (!b->StepDiffRollsOutLikeStep()) return false;
+    return true;
+  }
   std::unique_ptr<DynamicsData> CreateData() const override {
     auto d = std::make_unique<StackedData>();
     for (auto& b : b_) d->blocks.push_back(b->CreateData());

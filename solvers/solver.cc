@@ -170,6 +170,7 @@ const SolveResult& Solver::Solve(const Problem& p, const Trajectory* warm_start)
   result_.message = "";
   result_.native_status = 0;
   xs_are_rollout_ = false;
+  objective_is_cost_ = false;
   // Trajectories keep their Setup capacity; N may be shorter for this solve.
   result_.traj.xs.resize(p.N + 1);
   result_.traj.us.resize(p.N);
@@ -186,7 +187,7 @@ const SolveResult& Solver::Solve(const Problem& p, const Trajectory* warm_start)
 
 void Solver::Finish(const Problem& p) {
   if (!xs_are_rollout_) p.Rollout(result_.traj, *data_);
-  result_.cost = p.Evaluate(result_.traj);
+  result_.cost = xs_are_rollout_ && objective_is_cost_ ? result_.objective : p.Evaluate(result_.traj);
   // Bounds and path constraints on the rollout, without allocating.
   // A non-finite command or constraint value counts as an infinite violation (std::max would drop NaN).
   constexpr double kInf = std::numeric_limits<double>::infinity();

@@ -74,6 +74,9 @@ class Solver {
   virtual void DescribeBackendSettings(std::map<std::string, std::string>& out) const;
   /// Set by backends whose xs already are the rollout of us through F.
   bool xs_are_rollout_ = false;
+  /// Set by backends whose r.objective is J of those xs, us computed as
+  /// Problem::Evaluate does (same terms, same order): Finish skips the re-evaluation.
+  bool objective_is_cost_ = false;
   SolverSettings settings_;
 
  private:

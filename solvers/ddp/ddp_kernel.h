@@ -64,24 +64,42 @@ class DdpKernel final : public DdpIteration {
     ddp_detail::AlignedVector<VecU> us;
   };
 
+  // Derivatives of the dynamics and the cost at every stage of a path.
+  struct Derivatives {
+    ddp_detail::AlignedVector<MatXX> fx, lxx;
+    ddp_detail::AlignedVector<MatXU> fu;
+    ddp_detail::AlignedVector<MatUX> lux;
+    ddp_detail::AlignedVector<MatUU> luu;
+    ddp_detail::AlignedVector<VecX> lx;
+    ddp_detail::AlignedVector<VecU> lu;
+    void Resize(int max_n, int nx, int nu);
+  };
+
   double StageCost(const Problem& p, int k, const VecX& x, const VecU& u, AugmentedLagrangian* al);
   double TerminalCost(const Problem& p, const VecX& x, AugmentedLagrangian* al);
+  /// Stage k's derivatives at (x, u) into d; x_next gets F(x, u) (StepDiff returns it).
+  void DifferentiateStage(const Problem& p, int k, const VecX& x, const VecU& u, VecX& x_next, Derivatives& d,
+                          AugmentedLagrangian* al);
+  void DifferentiateTerminal(const Problem& p, const VecX& x, Derivatives& d, AugmentedLagrangian* al);
   void ComputeDerivatives(const Problem& p, AugmentedLagrangian* al);
+  /// J of path (its us set, xs[0] = x0): rolls xs out, and differentiates
+  /// along it into d when d is given (the step then costs no extra Step).
+  double Rollout(const Problem& p, Path& path, Derivatives* d, AugmentedLagrangian* al);
   bool BackwardPass(const Problem& p, double mu);
-  double ForwardPass(const Problem& p, double alpha, AugmentedLagrangian* al);
+  /// Trial controls from the gains at step alpha, then Rollout of trial_.
+  double ForwardPass(const Problem& p, double alpha, Derivatives* d, AugmentedLagrangian* al);
   void Project(VecU& u) const { u = u.cwiseMax(u_min_).cwiseMin(u_max_); }
 
   ControlLimits limits_;
   std::unique_ptr<DynamicsData> data_;
   Path traj_, trial_;
   VecU u_min_, u_max_;
-  // Per-stage derivatives and gains.
-  ddp_detail::AlignedVector<MatXX> fx_, lxx_;
-  ddp_detail::AlignedVector<MatXU> fu_;
-  ddp_detail::AlignedVector<MatUX> lux_, K_;
-  ddp_detail::AlignedVector<MatUU> luu_;
-  ddp_detail::AlignedVector<VecX> lx_;
-  ddp_detail::AlignedVector<VecU> lu_, kff_;
+  // Derivatives along traj_, and along trial_ when a forward pass filled
+  // them (accepting the trial swaps them in: no separate derivative pass).
+  Derivatives d_, trial_d_;
+  // Gains.
+  ddp_detail::AlignedVector<MatUX> K_;
+  ddp_detail::AlignedVector<VecU> kff_;
   // Backward-pass scratch.
   VecX Vx_, Qx_, dx_, x_scratch_;
   VecU Qu_, tmp_u_, lower_, upper_, du_;
@@ -93,6 +111,7 @@ class DdpKernel final : public DdpIteration {
   BoxQpT<NU> box_;
   std::vector<double> alphas_;
   double cost_ = 0;
+  bool fuse_ = false;  // derivatives on the way of rollouts (StepDiffRollsOutLikeStep)
   double dV1_ = 0, dV2_ = 0;  // expected reduction: -(alpha*dV1 + alpha^2*dV2)
   double model_s_ = 0, la_s_ = 0;
 };
@@ -106,14 +125,9 @@ DdpKernel<NX, NU>::DdpKernel(const Problem& p, int max_n, ControlLimits limits) 
   trial_ = traj_;
   u_min_.setZero(nu);
   u_max_.setZero(nu);
-  fx_.assign(max_n, MatXX::Zero(nx, nx));
-  fu_.assign(max_n, MatXU::Zero(nx, nu));
-  lxx_.assign(max_n + 1, MatXX::Zero(nx, nx));
-  lux_.assign(max_n, MatUX::Zero(nu, nx));
-  luu_.assign(max_n, MatUU::Zero(nu, nu));
+  d_.Resize(max_n, nx, nu);
+  trial_d_.Resize(max_n, nx, nu);
   K_.assign(max_n, MatUX::Zero(nu, nx));
-  lx_.assign(max_n + 1, VecX::Zero(nx));
-  lu_.assign(max_n, VecU::Zero(nu));
   kff_.assign(max_n, VecU::Zero(nu));
   Vx_.setZero(nx);
   Qx_.setZero(nx);
@@ -155,43 +169,81 @@ double DdpKernel<NX, NU>::TerminalCost(const Problem& p, const VecX& x, Augmente
 }
 
 template <int NX, int NU>
-void DdpKernel<NX, NU>::ComputeDerivatives(const Problem& p, AugmentedLagrangian* al) {
+void DdpKernel<NX, NU>::Derivatives::Resize(int max_n, int nx, int nu) {
+  fx.assign(max_n, MatXX::Zero(nx, nx));
+  fu.assign(max_n, MatXU::Zero(nx, nu));
+  lxx.assign(max_n + 1, MatXX::Zero(nx, nx));
+  lux.assign(max_n, MatUX::Zero(nu, nx));
+  luu.assign(max_n, MatUU::Zero(nu, nu));
+  lx.assign(max_n + 1, VecX::Zero(nx));
+  lu.assign(max_n, VecU::Zero(nu));
+}
+
+template <int NX, int NU>
+void DdpKernel<NX, NU>::DifferentiateStage(const Problem& p, int k, const VecX& x, const VecU& u, VecX& x_next,
+                                           Derivatives& d, AugmentedLagrangian* al) {
   using ddp_detail::AsMat;
+  const StageView s = p.View(k);
+  p.dynamics->StepDiff(s, x, u, x_next, d.fx[k], AsMat(d.fu[k]), *data_);
+  p.cost->StageDiff(s, x, u, d.lx[k], d.lu[k], d.lxx[k], AsMat(d.lux[k]), AsMat(d.luu[k]));
+  if (al) al->AddDerivatives(p, k, x, u, d.lx[k], d.lu[k], d.lxx[k], AsMat(d.lux[k]), AsMat(d.luu[k]));
+}
+
+template <int NX, int NU>
+void DdpKernel<NX, NU>::DifferentiateTerminal(const Problem& p, const VecX& x, Derivatives& d, AugmentedLagrangian* al) {
+  using ddp_detail::AsMat;
+  p.cost->TerminalDiff(p.View(p.N), x, d.lx[p.N], d.lxx[p.N]);
+  if (al) al->AddDerivatives(p, p.N, x, tmp_u_, d.lx[p.N], tmp_u_, d.lxx[p.N], AsMat(tmp_ux_), AsMat(QuuR_));
+}
+
+template <int NX, int NU>
+void DdpKernel<NX, NU>::ComputeDerivatives(const Problem& p, AugmentedLagrangian* al) {
   const double t0 = ddp_detail::Now();
-  for (int k = 0; k < p.N; ++k) {
-    const StageView s = p.View(k);
-    // StepDiff also returns x_{k+1}; it equals traj_.xs[k+1] (same point), so it goes to scratch.
-    p.dynamics->StepDiff(s, traj_.xs[k], traj_.us[k], x_scratch_, fx_[k], AsMat(fu_[k]), *data_);
-    p.cost->StageDiff(s, traj_.xs[k], traj_.us[k], lx_[k], lu_[k], lxx_[k], AsMat(lux_[k]), AsMat(luu_[k]));
-    if (al)
-      al->AddDerivatives(p, k, traj_.xs[k], traj_.us[k], lx_[k], lu_[k], lxx_[k], AsMat(lux_[k]), AsMat(luu_[k]));
-  }
-  p.cost->TerminalDiff(p.View(p.N), traj_.xs[p.N], lx_[p.N], lxx_[p.N]);
-  if (al)
-    al->AddDerivatives(p, p.N, traj_.xs[p.N], tmp_u_, lx_[p.N], tmp_u_, lxx_[p.N], AsMat(tmp_ux_), AsMat(QuuR_));
+  // StepDiff also returns x_{k+1}; it equals traj_.xs[k+1] (same point), so it goes to scratch.
+  for (int k = 0; k < p.N; ++k) DifferentiateStage(p, k, traj_.xs[k], traj_.us[k], x_scratch_, d_, al);
+  DifferentiateTerminal(p, traj_.xs[p.N], d_, al);
   model_s_ += ddp_detail::Now() - t0;
+}
+
+template <int NX, int NU>
+double DdpKernel<NX, NU>::Rollout(const Problem& p, Path& path, Derivatives* d, AugmentedLagrangian* al) {
+  const double t0 = d ? ddp_detail::Now() : 0.0;
+  double J = 0;
+  path.xs[0] = p.x0;
+  for (int k = 0; k < p.N; ++k) {
+    J += StageCost(p, k, path.xs[k], path.us[k], al);
+    if (d) DifferentiateStage(p, k, path.xs[k], path.us[k], path.xs[k + 1], *d, al);
+    else p.dynamics->Step(p.View(k), path.xs[k], path.us[k], path.xs[k + 1], *data_);
+    if (!path.xs[k + 1].allFinite()) return std::numeric_limits<double>::infinity();
+  }
+  J += TerminalCost(p, path.xs[p.N], al);
+  if (d) {
+    DifferentiateTerminal(p, path.xs[p.N], *d, al);
+    model_s_ += ddp_detail::Now() - t0;
+  }
+  return std::isfinite(J) ? J : std::numeric_limits<double>::infinity();
 }
 
 template <int NX, int NU>
 bool DdpKernel<NX, NU>::BackwardPass(const Problem& p, double mu) {
   const double t0 = ddp_detail::Now();
-  Vx_ = lx_[p.N];
-  Vxx_ = lxx_[p.N];
+  Vx_ = d_.lx[p.N];
+  Vxx_ = d_.lxx[p.N];
   dV1_ = dV2_ = 0;
   for (int k = p.N - 1; k >= 0; --k) {
-    const MatXX& A = fx_[k];
-    const MatXU& B = fu_[k];
-    Qx_ = lx_[k];
+    const MatXX& A = d_.fx[k];
+    const MatXU& B = d_.fu[k];
+    Qx_ = d_.lx[k];
     Qx_.noalias() += A.transpose() * Vx_;
-    Qu_ = lu_[k];
+    Qu_ = d_.lu[k];
     Qu_.noalias() += B.transpose() * Vx_;
     VxxF_.noalias() = Vxx_ * A;
     VxxU_.noalias() = Vxx_ * B;
-    Qxx_ = lxx_[k];
+    Qxx_ = d_.lxx[k];
     Qxx_.noalias() += A.transpose() * VxxF_;
-    Qux_ = lux_[k];
+    Qux_ = d_.lux[k];
     Qux_.noalias() += B.transpose() * VxxF_;
-    Quu_ = luu_[k];
+    Quu_ = d_.luu[k];
     Quu_.noalias() += B.transpose() * VxxU_;
     // Regularize Vxx (state-space LM): Quu + mu B'B, Qux + mu B'A.
     QuuR_ = Quu_;
@@ -251,7 +303,10 @@ bool DdpKernel<NX, NU>::BackwardPass(const Problem& p, double mu) {
 }
 
 template <int NX, int NU>
-double DdpKernel<NX, NU>::ForwardPass(const Problem& p, double alpha, AugmentedLagrangian* al) {
+double DdpKernel<NX, NU>::ForwardPass(const Problem& p, double alpha, Derivatives* d, AugmentedLagrangian* al) {
+  // The closed-loop controls need x_k of the trial itself, so the controls
+  // and the rollout go stage by stage (Rollout's loop, with the gains).
+  const double t0 = d ? ddp_detail::Now() : 0.0;
   double J = 0;
   trial_.xs[0] = p.x0;
   for (int k = 0; k < p.N; ++k) {
@@ -262,10 +317,15 @@ double DdpKernel<NX, NU>::ForwardPass(const Problem& p, double alpha, AugmentedL
     u.noalias() += K_[k] * dx_;
     Project(u);
     J += StageCost(p, k, trial_.xs[k], u, al);
-    p.dynamics->Step(p.View(k), trial_.xs[k], u, trial_.xs[k + 1], *data_);
+    if (d) DifferentiateStage(p, k, trial_.xs[k], u, trial_.xs[k + 1], *d, al);
+    else p.dynamics->Step(p.View(k), trial_.xs[k], u, trial_.xs[k + 1], *data_);
     if (!trial_.xs[k + 1].allFinite()) return std::numeric_limits<double>::infinity();
   }
   J += TerminalCost(p, trial_.xs[p.N], al);
+  if (d) {
+    DifferentiateTerminal(p, trial_.xs[p.N], *d, al);
+    model_s_ += ddp_detail::Now() - t0;
+  }
   return std::isfinite(J) ? J : std::numeric_limits<double>::infinity();
 }
 
@@ -290,13 +350,10 @@ void DdpKernel<NX, NU>::Run(const Problem& p, const Trajectory* warm, const Solv
     kff_[k].setZero();
     K_[k].setZero();
   }
-  traj_.xs[0] = p.x0;
-  cost_ = 0;
-  for (int k = 0; k < N; ++k) {
-    cost_ += StageCost(p, k, traj_.xs[k], traj_.us[k], al);
-    p.dynamics->Step(p.View(k), traj_.xs[k], traj_.us[k], traj_.xs[k + 1], *data_);
-  }
-  cost_ += TerminalCost(p, traj_.xs[N], al);
+  // The first backward pass needs the derivatives along this rollout: taken
+  // on the way (StepDiff gives x_{k+1} too).
+  fuse_ = p.dynamics->StepDiffRollsOutLikeStep();
+  cost_ = Rollout(p, traj_, fuse_ ? &d_ : nullptr, al);
 
   r.status = SolveStatus::kMaxIterations;
   r.message = "iteration limit reached";
@@ -306,7 +363,13 @@ void DdpKernel<NX, NU>::Run(const Problem& p, const Trajectory* warm, const Solv
     r.message = "initial rollout is not finite";
   } else {
     double mu = ds.mu_init, dmu = 1.0;
-    bool need_derivatives = true;
+    bool need_derivatives = !fuse_;  // else the initial rollout took them
+    // Where StepDiff rolls out like Step (fuse_):
+    // differentiate the first trial of a line search on the way (its
+    // derivatives are the next iteration's if it is accepted, as it mostly
+    // is) while the last line search accepted its first step; after a
+    // rejection, only accepted paths are differentiated.
+    bool differentiate_trials = fuse_;
     auto increase_mu = [&] {
       dmu = std::max(dmu * ds.mu_factor, ds.mu_factor);
       mu = std::max(mu * dmu, ds.mu_min);
@@ -348,10 +411,12 @@ void DdpKernel<NX, NU>::Run(const Problem& p, const Trajectory* warm, const Solv
         break;
       }
       // Line search on the feed-forward term.
-      bool accepted = false;
+      bool accepted = false, differentiated = false;
       double new_cost = cost_, alpha = 0, expected = 0;
       for (double a : alphas_) {
-        new_cost = ForwardPass(p, a, al);
+        // Not when this iteration is the last (the cap stops before using them).
+        differentiated = differentiate_trials && a == alphas_[0] && iterations + 1 < max_iterations;
+        new_cost = ForwardPass(p, a, differentiated ? &trial_d_ : nullptr, al);
         expected = -a * (dV1_ + a * dV2_);
         const double actual = cost_ - new_cost;
         const double ratio = expected > 0 ? actual / expected : (actual > 0 ? 1.0 : -1.0);
@@ -379,9 +444,11 @@ void DdpKernel<NX, NU>::Run(const Problem& p, const Trajectory* warm, const Solv
       decrease_mu();
       const double dcost = cost_ - new_cost;
       std::swap(traj_, trial_);
+      differentiate_trials = fuse_ && alpha == alphas_[0];
+      if (differentiated) std::swap(d_, trial_d_);
+      need_derivatives = !differentiated;
       cost_ = new_cost;
       ++iterations;
-      need_derivatives = true;
       if (r.trace.size() < r.trace.capacity()) {
         IterationRecord rec;
         rec.iteration = static_cast<int>(r.trace.size()) + 1;

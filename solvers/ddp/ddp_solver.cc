@@ -22,6 +22,7 @@ void DdpSolver::DoSolve(const Problem& p, const Trajectory* warm_start, SolveRes
   core_.Run(p, warm_start, settings_, ddp_, settings_.max_iterations, t0, nullptr, r);
   r.objective = core_.cost();
   xs_are_rollout_ = true;
+  objective_is_cost_ = true;  // no penalty terms: the kernel's J sums Stage/Terminal as Evaluate does
 }
 
 std::unique_ptr<Solver> DdpSolver::Clone() const {

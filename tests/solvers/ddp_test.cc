@@ -57,6 +57,32 @@ TEST(Ddp, BoxDdpAndAlDdpAgreeWithoutConstraints) {
   }
 }
 
+// The reported J is the kernel's own sum (Finish does not re-evaluate it for
+// ilqg/boxddp): it must be exactly what Problem::Evaluate gives for the
+// returned trajectory, cold, warm and at the iteration cap.
+TEST(Ddp, ReportedCostIsExactlyTheEvaluatedCost) {
+  for (const auto& sp : ShippedProblems()) {
+    for (const char* name : {"ilqg", "boxddp"}) {
+      SCOPED_TRACE(sp.name + " " + name);
+      const Problem p = BuildProblem(ShippedProblemConfig(sp.name));
+      auto solver = MakeSolver(name);
+      solver->Setup(p);
+      // Blocks: the sum of the blocks' J, in another order than the stacked sum.
+      const double tol = p.separable() ? 1e-13 : 0.0;
+      auto expect_cost = [&](const SolveResult& r) {
+        const double J = p.Evaluate(r.traj);
+        EXPECT_NEAR(r.cost, J, tol * std::abs(J));
+      };
+      const SolveResult cold = solver->Solve(p);
+      expect_cost(cold);
+      const SolveResult warm = solver->Solve(p, &cold.traj);
+      expect_cost(warm);
+      solver->Set("max_iterations", "1");
+      expect_cost(solver->Solve(p));
+    }
+  }
+}
+
 TEST(Ddp, IlqgMatchesBoxDdpWhereNoBoundIsActive) {
   // With bounds far away the forward-pass clamp never acts: same optimum.
   ProblemConfig c = Config("chamber-sine", Penalty::kQuadratic);
