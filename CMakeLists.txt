@@ -26,7 +26,13 @@ function(pneuma_warnings target)
 endfunction()
 
 if(PNEUMA_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # UBSan's alignment and null checks instrument every reference bind and
+  # member access: on Eigen code they double the compile time (fit_parametric.cc
+  # 25 s with them, 13 s without) and slow the run. Eigen's aligned SIMD loads
+  # fault on a misaligned address anyway, and ASan reports any null or wild
+  # dereference. Every other UBSan check stays on.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(PNEUMA_TSAN)

@@ -7,8 +7,18 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install "${BIN}" --prefix "${prefix}"
 if(rc)
   message(FATAL_ERROR "cmake --install failed (${rc})")
 endif()
+# A sanitizer build's libraries need the sanitizer runtime in the consumer too
+# (ASan insists on coming first in the executable's library list).
+load_cache("${BIN}" READ_WITH_PREFIX built_ PNEUMA_SANITIZE PNEUMA_TSAN)
+set(san_flags "")
+if(built_PNEUMA_SANITIZE)
+  set(san_flags "-fsanitize=address,undefined")
+elseif(built_PNEUMA_TSAN)
+  set(san_flags "-fsanitize=thread")
+endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S "${SRC}/tests/install/consumer" -B "${cbuild}" -G Ninja
-                        -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
+                        -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release
+                        "-DCMAKE_CXX_FLAGS=${san_flags}" "-DCMAKE_EXE_LINKER_FLAGS=${san_flags}" RESULT_VARIABLE rc)
 if(rc)
   message(FATAL_ERROR "consumer configure failed (${rc})")
 endif()

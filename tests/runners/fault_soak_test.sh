@@ -42,11 +42,17 @@ trap cleanup EXIT
 awk_t() { awk -v t="$T" "BEGIN { printf \"%.3f\", $1 }"; }
 FAULTS_UNTIL=$(awk_t "0.7 * t")
 KILL_AT=$(awk_t "0.4 * t")
-# Planner faults: from 0.2 T every 20 s a 0.3 s throw and, 6 s later, a 1 s
-# NaN (longer than the 0.5 s horizon), while inside the fault phase.
-PLANNER_FAULTS=$(awk -v t="$T" 'BEGIN { sep = ""
-  for (s = 0.2 * t; s + 7 < 0.7 * t - 1; s += 20) { printf "%sthrow@%.3f+0.3,nan@%.3f+1", sep, s, s + 6; sep = "," } }')
 RIG2_S=$(awk_t "0.6 * t")
+# Planner faults: from 0.2 T every 20 s a 0.3 s throw and, 2 s later, a 1 s
+# NaN (longer than the 0.5 s horizon), while inside the fault phase, and
+# never within 2 s of the rig's kill or its second source: a restarted run
+# answers safe until its first plan, which would hide the NaN window's
+# past-horizon replies (SOAK_SECONDS=30 put the kill inside it).
+PLANNER_FAULTS=$(awk -v t="$T" -v kill="$KILL_AT" -v rig2="$RIG2_S" 'BEGIN { sep = ""
+  for (s = 0.2 * t; s + 3 < 0.7 * t - 1; s += 20) {
+    if ((kill > s - 2 && kill < s + 5) || (rig2 > s - 2 && rig2 < s + 5)) continue
+    printf "%sthrow@%.3f+0.3,nan@%.3f+1", sep, s, s + 2; sep = "," } }')
+[ -n "$PLANNER_FAULTS" ] || { echo "soak: SOAK_SECONDS=$T leaves no room for the planner faults (>= 30)"; exit 1; }
 
 BASE=$((20000 + (RANDOM % 20000)))
 MPC_PORT=$BASE

@@ -80,15 +80,19 @@ TEST(PlannerFaults, StopEndsThePlayAndClearsTheFault) {
   MpcController mpc(cfg, MakeSolver("boxddp"), MpcSettings{});
   auto windows = ParsePlannerFaults("throw@0+100");
   std::atomic<bool> stop{false};
-  std::thread player([&] { PlayPlannerFaults(mpc, windows, stop); });
-  while (windows[0].began_ns == 0) std::this_thread::yield();
-  stop = true;
-  player.join();
   auto plant = MakeModelPlant(cfg);
   PlantSample s;
   plant->Sample(s);
+  std::thread player([&] { PlayPlannerFaults(mpc, windows, stop); });
+  // Inside the window once a plan fails. (Not by polling windows[0].began_ns:
+  // the player writes it unsynchronized, a data race until the join.)
+  while (mpc.planner_stats().failures == 0) mpc.PlanNow(s);
+  stop = true;
+  player.join();
+  EXPECT_GT(windows[0].began_ns, 0u);
+  const uint64_t failures = mpc.planner_stats().failures;
   mpc.PlanNow(s);
-  EXPECT_EQ(mpc.planner_stats().failures, 0u) << "the fault is cleared on stop";
+  EXPECT_EQ(mpc.planner_stats().failures, failures) << "the fault is cleared on stop";
 }
 
 }  // namespace
