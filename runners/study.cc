@@ -14,6 +14,7 @@
 #include "problems/build_problem.h"
 #include "problems/problem_file.h"
 #include "problems/registry.h"
+#include "runners/yaml_fields.h"
 #include "solvers/registry.h"
 
 namespace pneuma {
@@ -38,20 +39,8 @@ void AddStudyProblem(StudySpec& spec, const std::string& name_or_file) {
 
 namespace {
 
-[[noreturn]] void Fail(const std::string& file, const std::string& key, const std::string& what) {
-  throw std::invalid_argument(fmt::format("{}: {}: {}", file, key, what));
-}
-
-/// A scalar as T, or an error naming the key (yaml-cpp's own "bad conversion" names nothing).
-template <class T>
-T As(const YAML::Node& n, const std::string& file, const std::string& key, const char* what) {
-  if (!n.IsScalar()) Fail(file, key, fmt::format("expected {}, got a {}", what, n.IsSequence() ? "sequence" : n.IsMap() ? "mapping" : "null"));
-  try {
-    return n.as<T>();
-  } catch (const YAML::Exception&) {
-    Fail(file, key, fmt::format("expected {}, got '{}'", what, n.Scalar()));
-  }
-}
+using yaml_fields::As;
+using yaml_fields::Fail;
 
 std::vector<std::string> StringList(const YAML::Node& n, const std::string& file, const std::string& key) {
   if (!n.IsSequence()) Fail(file, key, "expected a list of names");

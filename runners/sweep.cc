@@ -16,14 +16,17 @@
 #include "runners/mpc/mpc_controller.h"
 #include "runners/mpc/rig_plant.h"
 #include "runners/result_io.h"
+#include "runners/yaml_fields.h"
 #include "solvers/registry.h"
 
 namespace pneuma {
 namespace {
 
-[[noreturn]] void Fail(const std::string& file, const std::string& key, const std::string& what) {
-  throw std::invalid_argument(fmt::format("{}: {}: {}", file, key, what));
-}
+using yaml_fields::As;
+using yaml_fields::Fail;
+
+// More grid entries than this is a typo, not a study (each is a solve).
+constexpr double kMaxSweepEntries = 1e6;
 
 bool IsSolverKey(const std::string& key) { return key.rfind("solver.", 0) == 0; }
 
@@ -115,7 +118,7 @@ SweepSpec LoadSweepFile(const std::string& path) {
     Fail(path, "sweep", "expected a non-empty mapping {key: [values...]} (an empty grid has nothing to run)");
   for (const auto& kv : sweep) {
     SweepAxis axis;
-    axis.key = kv.first.as<std::string>();
+    axis.key = As<std::string>(kv.first, path, "sweep", "a key name");
     if (!kv.second.IsSequence() || kv.second.size() == 0)
       Fail(path, "sweep." + axis.key, "expected a non-empty list of values");
     for (const auto& v : kv.second) {
@@ -128,26 +131,38 @@ SweepSpec LoadSweepFile(const std::string& path) {
     spec.modes.clear();
     if (!modes.IsSequence() || modes.size() == 0) Fail(path, "modes", "expected a list of open_loop / closed_loop");
     for (const auto& m : modes) {
-      const std::string s = m.as<std::string>();
+      const std::string s = As<std::string>(m, path, "modes", "open_loop or closed_loop");
       if (s != "open_loop" && s != "closed_loop") Fail(path, "modes", fmt::format("expected open_loop or closed_loop, got '{}'", s));
       spec.modes.push_back(s);
     }
   }
   if (const YAML::Node cl = root["closed_loop"]) {
+    if (!cl.IsMap()) Fail(path, "closed_loop", "expected {duration_s, settle_s, latency, plant}");
     for (const auto& kv : cl) {
-      const std::string k = kv.first.as<std::string>();
-      if (k == "duration_s") spec.duration_s = kv.second.as<double>();
-      else if (k == "settle_s") spec.settle_s = kv.second.as<double>();
-      else if (k == "latency") spec.latency = kv.second.as<std::string>();
-      else if (k == "plant") spec.plant = kv.second.as<std::string>();
+      const std::string k = As<std::string>(kv.first, path, "closed_loop", "a key name");
+      const std::string key = "closed_loop." + k;
+      if (k == "duration_s") spec.duration_s = As<double>(kv.second, path, key, "a number of seconds");
+      else if (k == "settle_s") spec.settle_s = As<double>(kv.second, path, key, "a number of seconds");
+      else if (k == "latency") spec.latency = As<std::string>(kv.second, path, key, "measured, 0 or a number of ms");
+      else if (k == "plant") spec.plant = As<std::string>(kv.second, path, key, "rig or model");
       else Fail(path, "closed_loop." + k, "unknown key; valid: duration_s, settle_s, latency, plant");
     }
-    if (!(spec.duration_s > 0)) Fail(path, "closed_loop.duration_s", "expected > 0 s");
+    if (!(spec.duration_s > 0 && std::isfinite(spec.duration_s)))
+      Fail(path, "closed_loop.duration_s", fmt::format("expected a finite time > 0 s, got {}", spec.duration_s));
+    if (!(spec.settle_s >= 0 && spec.settle_s < spec.duration_s))
+      Fail(path, "closed_loop.settle_s", fmt::format("expected 0 <= settle_s < duration_s ({} s), got {}", spec.duration_s,
+                                                     spec.settle_s));
     if (spec.plant != "rig" && spec.plant != "model") Fail(path, "closed_loop.plant", "expected rig or model");
     LatencyModel::Parse(spec.latency);
   }
   if (spec.study.problems.empty()) Fail(path, "problems", "expected at least one problem");
   if (spec.study.solvers.empty()) Fail(path, "solvers", "expected at least one solver");
+  double entries = static_cast<double>(spec.study.problems.size() * spec.study.solvers.size() * spec.modes.size()) *
+                   spec.study.repeat;
+  for (const auto& a : spec.axes) entries *= static_cast<double>(a.values.size());
+  if (entries > kMaxSweepEntries)
+    Fail(path, "sweep", fmt::format("the grid has {:.3g} entries (problems x solvers x modes x repeat x every axis); "
+                                    "expected at most {:.0f}", entries, kMaxSweepEntries));
   // Check every grid point now: a bad value fails before anything runs.
   for (const auto& e : EnumerateSweep(spec)) {
     ApplyProblemKeys(spec, e);

@@ -58,4 +58,24 @@ grep -q "sweep" "$dir/err.txt"
 printf 'problems: [chamber-sine]\nsolvers: [boxddp]\nsweep: {horizon.NN: [1]}\n' >"$dir/badkey.yaml"
 if "$pneuma" sweep "$dir/badkey.yaml" --out "$dir/x.jsonl" 2>"$dir/err.txt"; then exit 1; fi
 grep -q "NN" "$dir/err.txt"
+# Values of the wrong kind name the file and the key (not yaml-cpp's bare
+# "bad conversion"); a grid too large to be meant, and a settle time outside
+# the run, are refused before anything runs.
+bad() {  # bad NAME YAML TEXT...: the sweep fails and its message holds every TEXT
+  local name=$1 yaml=$2
+  shift 2
+  printf 'problems: [chamber-sine]\nsolvers: [boxddp]\n%b' "$yaml" >"$dir/$name.yaml"
+  if "$pneuma" sweep "$dir/$name.yaml" --out "$dir/x.jsonl" 2>"$dir/err.txt"; then echo "$name: accepted"; exit 1; fi
+  for t in "$dir/$name.yaml" "$@"; do
+    grep -qF -- "$t" "$dir/err.txt" || { echo "$name: '$t' not in: $(cat "$dir/err.txt")"; exit 1; }
+  done
+}
+bad duration 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: abc}\n' "closed_loop.duration_s" "got 'abc'"
+bad settle 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: 1, settle_s: 2}\n' "closed_loop.settle_s"
+bad infinite 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: .inf}\n' "closed_loop.duration_s"
+bad modes 'modes: [[open_loop]]\nsweep: {horizon.N: [10]}\n' "modes" "got a sequence"
+bad closed_loop 'sweep: {horizon.N: [10]}\nclosed_loop: [1]\n' "closed_loop: expected"
+values=$(seq -s, 1 101)
+bad huge "sweep: {horizon.N: [$values], cost.alpha_u: [$values], solver.max_iterations: [$values]}\n" \
+  "the grid has 3.09e+06 entries" "at most 1000000"  # 101^3 points x repeat 3
 echo "sweep: all checks passed"
