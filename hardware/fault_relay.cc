@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "hardware/latency_stats.h"
 #include "hardware/udp.h"
 #include "hardware/wire_protocol.h"
 
@@ -35,41 +36,6 @@ enum Dir : int { kUp = 0, kDown = 1 };
 
 std::atomic<int> g_relay_signal{0};
 extern "C" void OnRelaySignal(int sig) { g_relay_signal.store(sig); }
-
-std::int64_t MonoNs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-/// Latencies in 1 us bins up to 100 ms (one overflow bin), exact max.
-class Histogram {
- public:
-  static constexpr int kBins = 100000;
-  Histogram() : bins_(kBins + 1, 0) {}
-  void Add(double us) {
-    if (!(us >= 0)) us = 0;
-    max_ = std::max(max_, us);
-    ++bins_[us >= kBins ? kBins : static_cast<int>(us)];
-    ++count_;
-  }
-  double Quantile(double q) const {
-    if (count_ == 0) return 0.0;
-    const auto rank = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_))));
-    std::uint64_t seen = 0;
-    for (int b = 0; b <= kBins; ++b) {
-      seen += bins_[b];
-      if (seen >= rank) return std::min(max_, static_cast<double>(b + 1));
-    }
-    return max_;
-  }
-  double max() const { return max_; }
-
- private:
-  std::vector<std::uint32_t> bins_;
-  std::uint64_t count_ = 0;
-  double max_ = 0.0;
-};
 
 /// Windows of a periodic fault (spikes, sensor bursts): one per interval,
 /// placed at (k + 1/2) intervals with a seeded jitter of +-1/4 interval.
@@ -180,7 +146,7 @@ class RelayRun {
   std::int64_t held_since_[2] = {0, 0};
   Packet scratch_;
   std::vector<Track> tracks_;
-  Histogram reply_us_;
+  LatencyHistogram reply_us_;
   std::mt19937_64 rng_;
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
   Periodic spikes_, bursts_;

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "hardware/latency_stats.h"
 #include "hardware/in_process_driver.h"
 #include "hardware/rate_limiter.h"
 #include "hardware/rig_log.h"
@@ -56,43 +57,6 @@ class SignalGuard {
   bool installed_;
   struct sigaction old_int_ {};
   struct sigaction old_term_ {};
-};
-
-std::int64_t MonoNs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-/// Latencies in 1 us bins up to 100 ms (one overflow bin), exact max.
-class Histogram {
- public:
-  static constexpr int kBins = 100000;
-  Histogram() : bins_(kBins + 1, 0) {}
-  void Add(double us) {
-    if (!(us >= 0)) us = 0;
-    max_ = std::max(max_, us);
-    const int b = us >= kBins ? kBins : static_cast<int>(us);
-    ++bins_[b];
-    ++count_;
-  }
-  /// Upper edge of the bin holding quantile q (0 when empty), capped at max.
-  double Quantile(double q) const {
-    if (count_ == 0) return 0.0;
-    const std::uint64_t rank = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_)));
-    std::uint64_t seen = 0;
-    for (int b = 0; b <= kBins; ++b) {
-      seen += bins_[b];
-      if (seen >= std::max<std::uint64_t>(rank, 1)) return std::min(max_, static_cast<double>(b + 1));
-    }
-    return max_;
-  }
-  double max() const { return max_; }
-
- private:
-  std::vector<std::uint32_t> bins_;
-  std::uint64_t count_ = 0;
-  double max_ = 0.0;
 };
 
 struct Outcome {
@@ -155,8 +119,8 @@ class RigRun {
   double held_[kMaxActuators];
   double applied_[kMaxActuators];
   int fault_lines_[5] = {0, 0, 0, 0, 0};
-  Histogram jitter_;
-  Histogram plant_;
+  LatencyHistogram jitter_;
+  LatencyHistogram plant_;
 };
 
 int RigRun::Hello() {

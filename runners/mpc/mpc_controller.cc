@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "hardware/latency_stats.h"
 #include "problems/build_problem.h"
 
 namespace pneuma {
@@ -12,12 +13,6 @@ namespace {
 
 double Seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// The clock of PlantSample::received_ns in the UDP loop (CLOCK_MONOTONIC).
-uint64_t SteadyNs() {
-  return static_cast<uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
 }
 
 }  // namespace
@@ -133,7 +128,7 @@ void MpcController::Plan(const PlantSample& s) {
       have_warm_ = true;
       Policy& slot = policies_.WriteSlot();
       slot.Assign(r, problem_.N, s.t, problem_.dt, s.received_ns);
-      slot.MarkReady(SteadyNs());
+      slot.MarkReady(static_cast<uint64_t>(MonoNs()));  // the UDP loop's received_ns clock
       policies_.Publish();
     }
   } catch (const std::exception&) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "hardware/latency_stats.h"
 #include "hardware/protocol_session.h"
 #include "hardware/rate_limiter.h"
 #include "hardware/udp.h"
@@ -16,10 +17,8 @@
 namespace pneuma {
 namespace {
 
-uint64_t NowNs() {
-  return static_cast<uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
-}
+// The clock the planner stamps policies with (MpcController: MonoNs).
+uint64_t NowNs() { return static_cast<uint64_t>(MonoNs()); }
 
 double Percentile(std::vector<double>& v, double q) {
   if (v.empty()) return 0;
