@@ -11,7 +11,8 @@ set -euo pipefail
 PNEUMA=${1:?usage: control_link_test.sh PNEUMA}
 DIR=$(mktemp -d /tmp/pneuma_link_XXXXXX)
 trap 'rm -rf "$DIR"' EXIT
-PORT=$((20000 + (RANDOM % 20000)))
+# Below the kernel's ephemeral range (32768+), where other tests' port-0 sockets land.
+PORT=$((20000 + (RANDOM % 12000)))
 fail() { echo "FAIL: $*"; exit 1; }
 
 expect_refused() {  # expect_refused "message part" args...

@@ -54,7 +54,8 @@ PLANNER_FAULTS=$(awk -v t="$T" -v kill="$KILL_AT" -v rig2="$RIG2_S" 'BEGIN { sep
     printf "%sthrow@%.3f+0.3,nan@%.3f+1", sep, s, s + 2; sep = "," } }')
 [ -n "$PLANNER_FAULTS" ] || { echo "soak: SOAK_SECONDS=$T leaves no room for the planner faults (>= 30)"; exit 1; }
 
-BASE=$((20000 + (RANDOM % 20000)))
+# Below the kernel's ephemeral range (32768+), where other tests' port-0 sockets land.
+BASE=$((20000 + (RANDOM % 12000)))
 MPC_PORT=$BASE
 RELAY_PORT=$((BASE + 1))
 
