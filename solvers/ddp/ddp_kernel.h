@@ -82,12 +82,16 @@ class DdpKernel final : public DdpIteration {
                           AugmentedLagrangian* al);
   void DifferentiateTerminal(const Problem& p, const VecX& x, Derivatives& d, AugmentedLagrangian* al);
   void ComputeDerivatives(const Problem& p, AugmentedLagrangian* al);
-  /// J of path (its us set, xs[0] = x0): rolls xs out, and differentiates
-  /// along it into d when d is given (the step then costs no extra Step).
-  double Rollout(const Problem& p, Path& path, Derivatives* d, AugmentedLagrangian* al);
+  /// J of path: rolls xs out from x0, and differentiates along it into d
+  /// when d is given (the step then costs no extra Step). Controls: path.us
+  /// as they are, or (alpha given) the closed-loop trial controls
+  /// traj_.us + alpha k + K (x - traj_.xs), projected, written into path.us.
+  double Rollout(const Problem& p, Path& path, Derivatives* d, AugmentedLagrangian* al, const double* alpha = nullptr);
   bool BackwardPass(const Problem& p, double mu);
-  /// Trial controls from the gains at step alpha, then Rollout of trial_.
-  double ForwardPass(const Problem& p, double alpha, Derivatives* d, AugmentedLagrangian* al);
+  /// The line search's trial at step alpha: Rollout of trial_ under the gains.
+  double ForwardPass(const Problem& p, double alpha, Derivatives* d, AugmentedLagrangian* al) {
+    return Rollout(p, trial_, d, al, &alpha);
+  }
   void Project(VecU& u) const { u = u.cwiseMax(u_min_).cwiseMin(u_max_); }
 
   ControlLimits limits_;
@@ -206,11 +210,20 @@ void DdpKernel<NX, NU>::ComputeDerivatives(const Problem& p, AugmentedLagrangian
 }
 
 template <int NX, int NU>
-double DdpKernel<NX, NU>::Rollout(const Problem& p, Path& path, Derivatives* d, AugmentedLagrangian* al) {
+double DdpKernel<NX, NU>::Rollout(const Problem& p, Path& path, Derivatives* d, AugmentedLagrangian* al,
+                                  const double* alpha) {
   const double t0 = d ? ddp_detail::Now() : 0.0;
   double J = 0;
   path.xs[0] = p.x0;
   for (int k = 0; k < p.N; ++k) {
+    if (alpha) {  // the closed-loop controls need this path's own x_k: stage by stage
+      VecU& u = path.us[k];
+      u = traj_.us[k];
+      u.noalias() += *alpha * kff_[k];
+      dx_ = path.xs[k] - traj_.xs[k];
+      u.noalias() += K_[k] * dx_;
+      Project(u);
+    }
     J += StageCost(p, k, path.xs[k], path.us[k], al);
     if (d) DifferentiateStage(p, k, path.xs[k], path.us[k], path.xs[k + 1], *d, al);
     else p.dynamics->Step(p.View(k), path.xs[k], path.us[k], path.xs[k + 1], *data_);
@@ -300,33 +313,6 @@ bool DdpKernel<NX, NU>::BackwardPass(const Problem& p, double mu) {
   }
   la_s_ += ddp_detail::Now() - t0;
   return true;
-}
-
-template <int NX, int NU>
-double DdpKernel<NX, NU>::ForwardPass(const Problem& p, double alpha, Derivatives* d, AugmentedLagrangian* al) {
-  // The closed-loop controls need x_k of the trial itself, so the controls
-  // and the rollout go stage by stage (Rollout's loop, with the gains).
-  const double t0 = d ? ddp_detail::Now() : 0.0;
-  double J = 0;
-  trial_.xs[0] = p.x0;
-  for (int k = 0; k < p.N; ++k) {
-    VecU& u = trial_.us[k];
-    u = traj_.us[k];
-    u.noalias() += alpha * kff_[k];
-    dx_ = trial_.xs[k] - traj_.xs[k];
-    u.noalias() += K_[k] * dx_;
-    Project(u);
-    J += StageCost(p, k, trial_.xs[k], u, al);
-    if (d) DifferentiateStage(p, k, trial_.xs[k], u, trial_.xs[k + 1], *d, al);
-    else p.dynamics->Step(p.View(k), trial_.xs[k], u, trial_.xs[k + 1], *data_);
-    if (!trial_.xs[k + 1].allFinite()) return std::numeric_limits<double>::infinity();
-  }
-  J += TerminalCost(p, trial_.xs[p.N], al);
-  if (d) {
-    DifferentiateTerminal(p, trial_.xs[p.N], *d, al);
-    model_s_ += ddp_detail::Now() - t0;
-  }
-  return std::isfinite(J) ? J : std::numeric_limits<double>::infinity();
 }
 
 template <int NX, int NU>
