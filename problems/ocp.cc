@@ -55,60 +55,45 @@ void Problem::Resample() {
 
 void Problem::SetStartTime(double start) { SetStartTime(start, nullptr); }
 
-void Problem::SetStartTime(double start, const ActuatorInputs* held) {
-  t0 = start;
-  if (separable()) {
-    int eo = 0;
-    for (Problem& b : blocks) {
-      b.SetStartTime(start, held ? held + eo : nullptr);
-      eo += b.n_exo();
-    }
-    GatherBlockSamples();
-    return;
-  }
-  SampleNodes(held);
-}
+void Problem::SetStartTime(double start, const ActuatorInputs* held) { MoveStart(start, held, false); }
 
-void Problem::AdvanceStartTime(double start, const ActuatorInputs* held) {
-  const double steps = (start - t0) / dt;
-  const long m = std::lround(steps);
-  // Whole steps only (a driver's clock in integer ns gives |steps - m| ~ 1e-13).
-  if (!(m >= 1 && m <= N && std::abs(steps - static_cast<double>(m)) < 1e-9)) {
-    SetStartTime(start, held);
-    return;
+void Problem::AdvanceStartTime(double start, const ActuatorInputs* held) { MoveStart(start, held, true); }
+
+void Problem::MoveStart(double start, const ActuatorInputs* held, bool reuse) {
+  // Reusable when 1..N whole steps forward (a driver's clock in integer ns
+  // gives |steps - m| ~ 1e-13): those nodes' reference samples move forward.
+  int shift = 0;
+  if (reuse) {
+    const double steps = (start - t0) / dt;
+    const long m = std::lround(steps);
+    if (m >= 1 && m <= N && std::abs(steps - static_cast<double>(m)) < 1e-9) shift = static_cast<int>(m);
   }
   t0 = start;
   if (separable()) {
     int eo = 0;
     for (Problem& b : blocks) {
-      b.AdvanceStartTime(start, held ? held + eo : nullptr);
+      b.MoveStart(start, held ? held + eo : nullptr, reuse);
       eo += b.n_exo();
     }
     GatherBlockSamples();
     return;
   }
-  // References move forward; the inputs are refreshed at every node (held
-  // or sampled: exo may hold the last call's held values, not samples).
-  const size_t nr = n_ref(), shift = static_cast<size_t>(m);
-  std::copy(ref.begin() + shift * nr, ref.end(), ref.begin());
-  const int ne = n_exo(), first_new = N + 1 - static_cast<int>(m);
-  for (int k = 0; k <= N; ++k) {
-    ActuatorInputs* node_exo = exo.data() + static_cast<size_t>(k) * ne;
-    if (ne > 0 && held) std::copy(held, held + ne, node_exo);
-    else if (ne > 0 && exogenous) exogenous->At(t0 + k * dt, node_exo);
-    if (k >= first_new)
-      for (size_t j = 0; j < nr; ++j) ref[static_cast<size_t>(k) * nr + j] = references[j]->At(t0 + k * dt);
-  }
+  const size_t nr = n_ref();
+  if (shift > 0) std::copy(ref.begin() + static_cast<size_t>(shift) * nr, ref.end(), ref.begin());
+  SampleNodes(shift > 0 ? N + 1 - shift : 0, held);
 }
 
-void Problem::SampleNodes(const ActuatorInputs* held) {
+// Inputs at every node (held, or sampled: exo may hold the last call's held
+// values, not samples), references from node first_ref on.
+void Problem::SampleNodes(int first_ref, const ActuatorInputs* held) {
   const int ne = n_exo(), nr = n_ref();
   for (int k = 0; k <= N; ++k) {
     const double t = t0 + k * dt;
     ActuatorInputs* node_exo = exo.data() + static_cast<size_t>(k) * ne;
     if (ne > 0 && held) std::copy(held, held + ne, node_exo);
     else if (ne > 0 && exogenous) exogenous->At(t, node_exo);
-    for (int j = 0; j < nr; ++j) ref[static_cast<size_t>(k) * nr + j] = references[j]->At(t);
+    if (k >= first_ref)
+      for (int j = 0; j < nr; ++j) ref[static_cast<size_t>(k) * nr + j] = references[j]->At(t);
   }
 }
 

@@ -93,8 +93,10 @@ struct Problem {
   int ConstraintRows() const;
 
  private:
+  /// SetStartTime (reuse false) and AdvanceStartTime (reuse true).
+  void MoveStart(double start, const ActuatorInputs* held, bool reuse);
   void GatherBlockSamples();  ///< the blocks' exo/ref into the stacked arrays
-  void SampleNodes(const ActuatorInputs* held);  ///< every node at t0 (inputs held when given)
+  void SampleNodes(int first_ref, const ActuatorInputs* held);
 };
 
 /// Stacks independent problems into one dense problem that keeps them as blocks.
