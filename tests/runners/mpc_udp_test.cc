@@ -77,14 +77,18 @@ int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 30000; }
 TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
   const std::string dir = TempDir();
   const std::string url = "udp://127.0.0.1:" + std::to_string(Port(0));
-  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--duration", "5",
-                           "--summary", dir + "/mpc.json"},
+  // The controller runs open-ended and is stopped (SIGTERM, a clean
+  // shutdown) once the rig has ended its 5 s run: with both given 5 s, a late
+  // tick under load stamped a STATE past 5 s of plant time, the controller
+  // stopped on it and the rig's last STATE went unanswered (999 of 1000).
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
                           dir + "/mpc.err");
   ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
   const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--rate", "200",
                            "--duration", "5", "--summary", dir + "/rig.json"},
                           dir + "/rig.err");
   EXPECT_EQ(Wait(rig), 0);
+  kill(mpc, SIGTERM);
   EXPECT_EQ(Wait(mpc), 0);
   const auto r = ReadJson(dir + "/rig.json"), m = ReadJson(dir + "/mpc.json");
   ASSERT_TRUE(r.is_object() && m.is_object());
