@@ -17,6 +17,7 @@ namespace pneuma::ipopt {
 
 /// The Ipopt objects of one backend instance.
 struct IpoptSession {
+  ~IpoptSession();
   SolveContext context;
   PrimalDual last;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
@@ -57,6 +58,15 @@ bool ParseBool(const std::string& key, const std::string& value) {
 }
 
 }  // namespace
+
+// Releasing the application ends its MUMPS instance, which touches MUMPS'
+// process-global state like a solve does: under the same lock (TSan caught
+// a compare worker freeing its solver beside another worker's solve).
+IpoptSession::~IpoptSession() {
+  std::lock_guard<std::mutex> lock(IpoptMutex());
+  tnlp = nullptr;
+  app = nullptr;
+}
 
 IpoptBackend::IpoptBackend(SolverSettings s, IpoptOptions o) : Solver(s), options_(std::move(o)) {}
 IpoptBackend::~IpoptBackend() = default;
