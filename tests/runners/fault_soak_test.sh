@@ -202,11 +202,15 @@ check(up["lost"] > 0 and down["lost"] > 0 and up["reordered"] > 0 and up["delaye
 
 # Recovery. The fault phase ends with a 0.3 s blackout (every datagram lost:
 # the rig's watchdog vents every valve), so recovery starts from a known
-# upset. Per tick the RMS over actuators of p_des - p; sliding 0.5 s windows.
-# Typical tracking is the median window of the second half of the clean phase
-# (the references' own steps make single windows vary, so no single window is
-# the yardstick); recovered at the first window back within 1.5x typical
-# + 2 kPa (a window ends 0.5 s after it starts: the figure is conservative).
+# upset. Per tick the RMS over actuators of p_des - p; sliding 0.1 s windows
+# (a vented chamber refills in about that long). The yardstick is the 90th
+# percentile of the windows in the second half of the clean phase: tracking
+# quality itself varies with the references' steps and the compressor's sag
+# cycles (0.1 s windows of a settled run span 2-25 kPa), so "recovered" is
+# the first window that tracks as well as 9 in 10 settled windows (a window
+# ends 0.1 s after it starts: the figure is conservative). The median of
+# 0.5 s windows, used before, moved with that variation and put "recovered"
+# anywhere from 0.5 to 2.4 s on runs whose chambers had refilled in 0.15 s.
 # After that, no reply may be safe-flagged or past its horizon, and the clean
 # phase's RMSE must stay below 30 kPa: without any fault the same stretch of
 # plant time tracks with 10.8 kPa; the shared compressor's sag cycles (all
@@ -222,18 +226,18 @@ for line in open(f"{d}/mpc.jsonl"):
     rows.append(((r["mono_ns"] - until) * 1e-9, sum(x * x for x in e) / len(e), r["flags"]))
 check(len(rows) > 1000, f"{len(rows)} ticks after the faults stopped")
 if len(rows) > 1000:
-    W = 100
+    W = 20
     windows = [(rows[i + W - 1][0], math.sqrt(sum(r[1] for r in rows[i:i + W]) / W)) for i in range(len(rows) - W)]
     second_half = sorted(w for t, w in windows if t >= rows[-1][0] / 2)
-    typical = second_half[len(second_half) // 2]
-    bound = 1.5 * typical + 2.0
+    bound = second_half[int(0.9 * (len(second_half) - 1))]
     recovered_at = next((t for t, w in windows if w <= bound), float("inf"))
     clean = [r[1] for r in rows if r[0] >= recovered_at]
     clean_rmse = math.sqrt(sum(clean) / max(1, len(clean)))
     flagged = sum(1 for r in rows if r[0] > recovered_at and r[2] & 3)
-    print(f"recovery: first 0.5 s after the faults {windows[0][1]:.2f} kPa RMSE (blackout: "
-          f"{up['blackout']} + {down['blackout']} datagrams lost), typical 0.5 s window {typical:.2f} kPa; back within "
-          f"{bound:.2f} kPa {recovered_at:.2f} s after the faults stopped; clean-phase RMSE {clean_rmse:.2f} kPa")
+    print(f"recovery: first 0.1 s after the faults {windows[0][1]:.2f} kPa RMSE (blackout: "
+          f"{up['blackout']} + {down['blackout']} datagrams lost), settled 0.1 s windows p50/p90 "
+          f"{second_half[len(second_half) // 2]:.2f}/{bound:.2f} kPa; back within p90 {recovered_at:.2f} s after "
+          f"the faults stopped; clean-phase RMSE {clean_rmse:.2f} kPa")
     check(up["blackout"] > 0 and down["blackout"] >= 0, "the final blackout happened")
     check(recovered_at <= recovery_bound, f"tracking recovered within {recovery_bound} s ({recovered_at:.2f} s)")
     check(flagged == 0, f"no safe or past-horizon reply after the recovery ({flagged})")
