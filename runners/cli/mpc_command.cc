@@ -44,6 +44,7 @@ struct MpcOptions {
   std::string log, summary;
   std::vector<std::string> sets;
   bool sync = false;
+  bool plan_ahead = true;
   bool force = false;
   PidfGains pidf;
 };
@@ -92,6 +93,7 @@ void RunMpc(const MpcOptions& o) {
     ms.feedback = o.feedback;
     ms.iterations = o.iterations;
     ms.disturbance_gain = o.disturbance_gain;
+    ms.plan_ahead = o.plan_ahead;
     controller = std::make_unique<MpcController>(config, std::move(solver), ms);
   } else {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
@@ -173,6 +175,9 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--summary", o->summary, "Write the end-of-run summary JSON here");
   cmd->add_option("--set", o->sets, "Solver setting key=value (repeatable)");
   cmd->add_flag("--sync", o->sync, "Plan inline before each reply (for a lockstep driver)");
+  cmd->add_flag("--plan-ahead,!--no-plan-ahead", o->plan_ahead,
+                "Delay compensation (default on): the asynchronous planner plans for the next STATE, from the state "
+                "the command just sent leads to; --no-plan-ahead plans from the sample itself");
   cmd->add_flag("--force", o->force, "Replace existing --log and --summary files");
   cmd->add_option("--kp", o->pidf.kp, "PIDF proportional gain [V/MPa]");
   cmd->add_option("--ki", o->pidf.ki, "PIDF integral gain [V/(MPa s)]");

@@ -85,6 +85,10 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
       while (static_cast<int>(history.size()) > d + 1) history.pop_front();
     }
     const ReplyOutcome r = c.Reply(s, s.received_ns, u.data());
+    // As the UDP loop offers it to an asynchronous planner: answered. A
+    // delayed plan from it is for the tick after it.
+    history.back().answered = true;
+    for (int a = 0; a < n; ++a) history.back().u_answered[a] = u[a];
     if (r.flags & kReplySafe) ++m.safe_replies;
     for (int a = 0; a < n; ++a) {
       const double pdes = c.DesiredPressure(a, s.t);

@@ -22,9 +22,12 @@ class Controller {
   virtual double u_safe() const = 0;
   /// A new run began (new HELLO): forget plans and integrators.
   virtual void Reset() = 0;
-  /// Hands the newest sample to the planner (never blocks).
+  /// Hands the newest sample to the planner (never blocks). The loops offer
+  /// a sample after answering it (s.answered), so the planner can plan from
+  /// the state the valves will have reached when its policy is first used.
   virtual void Offer(const PlantSample& s) = 0;
-  /// Plans from s on the calling thread (lockstep simulations, tests).
+  /// Plans from s on the calling thread (lockstep simulations, tests): for s
+  /// itself when it is not yet answered, else for the tick after it.
   virtual void PlanNow(const PlantSample& s) = 0;
   /// The commands for s, from the current policy; never blocks or allocates.
   virtual ReplyOutcome Reply(const PlantSample& s, uint64_t now_ns, double* u) = 0;

@@ -41,6 +41,8 @@ MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver
   predicted_.setZero(problem_.nx());
   last_x_model_.setZero(problem_.nx());
   last_u_plan_.setZero(problem_.nu());
+  u_answered_.setZero(problem_.nu());
+  x_ahead_.setZero(problem_.nx());
   predict_data_ = problem_.dynamics->CreateData();
   if (!(settings_.disturbance_gain >= 0 && settings_.disturbance_gain <= 1))
     throw std::invalid_argument("disturbance gain: expected a value in [0, 1]");
@@ -95,19 +97,30 @@ void MpcController::Plan(const PlantSample& s) {
     x0_[2 * a + 1] = last_u_[a].load();
     if (!bad) inputs_[a] = ActuatorInputs{s.v[a], s.v_dot[a], s.p_c, s.p_r};
   }
+  // The horizon starts where the policy will first be used: at the sample
+  // itself, or (answered sample, plan_ahead) one tick later.
+  const bool ahead = settings_.plan_ahead && s.answered;
+  const double t_plan = ahead ? s.t + problem_.dt : s.t;
   // Receding horizon: reuse the overlapping reference samples, unless the
   // offset-free shift edited them last time.
-  if (gain > 0) problem_.SetStartTime(s.t, inputs_.data());
-  else problem_.AdvanceStartTime(s.t, inputs_.data());
-  problem_.SetInitialState(x0_);
-  if (gain > 0) ShiftReferences();
+  if (gain > 0) problem_.SetStartTime(t_plan, inputs_.data());
+  else problem_.AdvanceStartTime(t_plan, inputs_.data());
   last_x_model_ = x0_;
   prediction_t_ = s.t;
   have_prediction_ = x0_.allFinite();
+  if (ahead) {
+    // The valves hold the command sent for s until the next sample; the
+    // inputs are held over the horizon, so stage 0's view serves for s too.
+    for (int a = 0; a < n_act_; ++a) u_answered_[a] = s.u_answered[a];
+    problem_.dynamics->Step(problem_.View(0), x0_, u_answered_, x_ahead_, *predict_data_);
+    x0_ = x_ahead_;
+  }
+  problem_.SetInitialState(x0_);
+  if (gain > 0) ShiftReferences();
   // Warm start: the previous solution shifted by the elapsed whole steps.
   const Trajectory* warm = nullptr;
   if (have_warm_) {
-    const int shift = std::max(0, static_cast<int>(std::lround((s.t - warm_t0_) / problem_.dt)));
+    const int shift = std::max(0, static_cast<int>(std::lround((t_plan - warm_t0_) / problem_.dt)));
     const int N = problem_.N;
     if (shift < N) {
       for (int k = 0; k < N; ++k) warm_.us[k] = warm_.us[std::min(k + shift, N - 1)];
@@ -124,10 +137,10 @@ void MpcController::Plan(const PlantSample& s) {
     last_iterations_.store(r.iterations);
     if (ok) {
       for (int k = 0; k < problem_.N; ++k) warm_.us[k] = r.traj.us[k];
-      warm_t0_ = s.t;
+      warm_t0_ = t_plan;
       have_warm_ = true;
       Policy& slot = policies_.WriteSlot();
-      slot.Assign(r, problem_.N, s.t, problem_.dt, s.received_ns);
+      slot.Assign(r, problem_.N, t_plan, problem_.dt, s.received_ns);
       slot.MarkReady(static_cast<uint64_t>(MonoNs()));  // the UDP loop's received_ns clock
       policies_.Publish();
     }

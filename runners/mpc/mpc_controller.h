@@ -27,6 +27,13 @@ struct MpcSettings {
   /// 0 disables it (the default: on the simulated rig it changed the sine
   /// tracking RMSE by < 2 %). [-], per plan
   double disturbance_gain = 0.0;
+  /// Delay compensation: a plan from an answered sample (the asynchronous
+  /// planner's case: its policy is first used at the next STATE) starts one
+  /// tick later, from the state the model predicts under the command sent
+  /// for the sample. Without it the policy's first node assumes a command
+  /// that was never applied; on the simulated hand that one-tick mismatch
+  /// tripled the tracking error of the real-time loop.
+  bool plan_ahead = true;
 };
 
 class MpcController final : public Controller {
@@ -74,6 +81,7 @@ class MpcController final : public Controller {
   // Output-disturbance estimate (MPa) and the one-step prediction it uses.
   std::array<std::atomic<double>, kMaxActuators> bias_;
   Eigen::VectorXd predicted_, last_x_model_, last_u_plan_;
+  Eigen::VectorXd u_answered_, x_ahead_;  // plan_ahead: the command sent, the state it leads to
   bool have_prediction_ = false;
   double prediction_t_ = 0;
   std::unique_ptr<DynamicsData> predict_data_;

@@ -16,6 +16,11 @@ struct PlantSample {
   double p_c = 0, p_r = 0;     ///< [Pa]
   std::array<double, kMaxActuators> p{}, v{}, v_dot{};  ///< [Pa], [m^3], [m^3/s]
   uint64_t bad_mask = 0;       ///< bit a: actuator a's data is unusable
+  /// Set once the sample has been answered: u_answered[a] is the command sent
+  /// for it, which the valves hold until the next sample. A planner handed
+  /// an answered sample plans for the next tick (its policy's first use).
+  bool answered = false;
+  std::array<double, kMaxActuators> u_answered{};
 };
 
 /// COMMAND flag bits the controllers set (wire protocol).

@@ -162,10 +162,8 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
         sample.v_dot[a] = st.v_dot[a];
       }
       sample.bad_mask = action.safe_mask;
-      if (action.state_advanced) {
-        if (o.synchronous_planning) c.PlanNow(sample);
-        else c.Offer(sample);
-      }
+      sample.answered = false;
+      if (action.state_advanced && o.synchronous_planning) c.PlanNow(sample);
       const ReplyOutcome r = c.Reply(sample, NowNs(), u);
       CommandMessage cmd;
       cmd.header = action.command_header;
@@ -175,6 +173,13 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       for (int a = 0; a < n; ++a) cmd.u[a] = u[a];
       const size_t len = EncodeCommand(cmd, out, sizeof out);
       if (len) socket.SendTo(out, len, action.to);
+      // The asynchronous planner gets the sample once answered: it plans for
+      // the next tick, from the state the command just sent will lead to.
+      if (action.state_advanced && !o.synchronous_planning) {
+        sample.answered = true;
+        for (int a = 0; a < n; ++a) sample.u_answered[a] = u[a];
+        c.Offer(sample);
+      }
       const double latency_us = (NowNs() - t_recv) * 1e-3;
       ++summary.states_answered;
       if (r.flags & kReplySafe) ++summary.safe_replies;

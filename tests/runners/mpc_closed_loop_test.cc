@@ -166,5 +166,35 @@ TEST(MpcOnRig, LockstepTracksSineBetterThanPidf) {
   EXPECT_LT(m.rmse_kPa, 0.6 * b.rmse_kPa);
 }
 
+TEST(MpcOnRig, PlanAheadCompensatesTheAsynchronousPlannersTick) {
+  // The real-time loop's planner sees a state only after it was answered, so
+  // its policy is first used one tick later (a 5 ms policy delay). Planning
+  // from the state predicted under the command just sent must take most of
+  // that delay's cost back: two moving, leaking muscles on one joint (the
+  // hand's setting), lockstep in simulated time with the delay injected.
+  ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  cfg.hand_config.n_act = 2;
+  RigConfig rc;
+  rc.n_act = 2;
+  rc.mode = RigMode::kHand;
+  rc.seed = 3;
+  auto run = [&](bool plan_ahead, const char* latency) {
+    MpcSettings ms;
+    ms.plan_ahead = plan_ahead;
+    MpcController mpc(cfg, MakeSolver("boxddp"), ms);
+    auto rig = MakeRigPlant(rc);
+    ClosedLoopOptions o;
+    o.duration_s = 4.0;
+    o.latency = LatencyModel::Parse(latency);
+    return RunClosedLoop(mpc, *rig, o).rmse_kPa;
+  };
+  const double inline_plan = run(true, "0");  // planned before the reply: no delay, nothing to predict
+  const double ahead = run(true, "5"), behind = run(false, "5");
+  std::printf("hand (2 muscles) on the rig, RMSE: planned inline %.2f kPa; one-tick policy delay: plan ahead %.2f kPa, "
+              "from the answered sample %.2f kPa\n", inline_plan, ahead, behind);
+  EXPECT_LT(ahead, 0.8 * behind);
+  EXPECT_LT(ahead, 1.5 * inline_plan);
+}
+
 }  // namespace
 }  // namespace pneuma

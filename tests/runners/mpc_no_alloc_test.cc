@@ -19,16 +19,23 @@ struct Counts {
 };
 
 // Runs the controller in closed loop with the planning model; counts the
-// allocations of every PlanNow and Reply after `warmup` ticks.
-Counts CountOverTicks(Controller& c, Plant& plant, int warmup, int ticks) {
+// allocations of every PlanNow and Reply after `warmup` ticks. Plans before
+// the reply (inline) or, as the asynchronous planner, after it from the
+// answered sample (plan ahead).
+Counts CountOverTicks(Controller& c, Plant& plant, int warmup, int ticks, bool after_reply) {
   PlantSample s;
   double u[kMaxActuators];
   Counts n;
   for (int t = 0; t < warmup + ticks; ++t) {
     plant.Sample(s);
     const bool armed = t >= warmup;
-    const long plan = test::CountAllocations([&] { c.PlanNow(s); });
+    long plan = after_reply ? 0 : test::CountAllocations([&] { c.PlanNow(s); });
     const long reply = test::CountAllocations([&] { c.Reply(s, 1000 + t, u); });
+    if (after_reply) {
+      s.answered = true;
+      for (int a = 0; a < c.n_act(); ++a) s.u_answered[a] = u[a];
+      plan = test::CountAllocations([&] { c.PlanNow(s); });
+    }
     if (armed) {
       n.plan += plan;
       n.reply += reply;
@@ -54,9 +61,12 @@ TEST(MpcNoAlloc, PlannerUpdateAndReplyAllocateNothing) {
     MpcController c(cfg, std::move(solver), MpcSettings{});
     auto plant = MakeModelPlant(cfg);
     const int ticks = std::string(k.separable) == "stacked" ? 3 : 20;
-    const Counts n = CountOverTicks(c, *plant, 3, ticks);
-    EXPECT_EQ(n.plan, 0) << k.problem << " " << k.solver << " " << k.separable << ": planner update";
-    EXPECT_EQ(n.reply, 0) << k.problem << " " << k.solver << " " << k.separable << ": reply path";
+    for (const bool after_reply : {false, true}) {
+      const Counts n = CountOverTicks(c, *plant, 3, ticks, after_reply);
+      const char* order = after_reply ? " (planned ahead from the answered sample)" : " (planned inline)";
+      EXPECT_EQ(n.plan, 0) << k.problem << " " << k.solver << " " << k.separable << ": planner update" << order;
+      EXPECT_EQ(n.reply, 0) << k.problem << " " << k.solver << " " << k.separable << ": reply path" << order;
+    }
     EXPECT_GT(c.planner_stats().plans, 0u);
   }
 }
@@ -66,7 +76,7 @@ TEST(MpcNoAlloc, PidfReplyAllocatesNothing) {
   const ProblemConfig cfg = ShippedProblemConfig("hand-40");
   PidfController c(cfg, PidfGains{});
   auto plant = MakeModelPlant(cfg);
-  const Counts n = CountOverTicks(c, *plant, 3, 50);
+  const Counts n = CountOverTicks(c, *plant, 3, 50, false);
   EXPECT_EQ(n.plan + n.reply, 0);
 }
 
