@@ -80,7 +80,9 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   } else {
     RigConfig rc;
     rc.n_act = mpc.n_act();
-    rc.mode = RigMode::kChamber;
+    // The joint's two muscles drive one joint of the rig's hand; chamber
+    // problems get volume-locked chambers.
+    rc.mode = mpc.n_joints() > 0 ? RigMode::kHand : RigMode::kChamber;
     rc.rate_hz = 1.0 / config.dt;
     plant = MakeRigPlant(rc);
   }
@@ -93,9 +95,7 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   nlohmann::json j = {{"solver", solver_name}, {"problem", config.name}, {"status", "converged"}};
   j["plant"] = m.plant;
   j["solve_time_s"] = m.compute_ms_p50 * 1e-3;
-  j["metrics"] = {{"rmse_kPa", m.rmse_kPa},
-                  {"max_error_kPa", m.max_error_kPa},
-                  {"command_total_variation", m.command_total_variation},
+  j["metrics"] = {{"command_total_variation", m.command_total_variation},
                   {"valve_range_fraction", m.valve_range_fraction},
                   {"compute_ms_p50", m.compute_ms_p50},
                   {"compute_ms_p99", m.compute_ms_p99},
@@ -103,6 +103,14 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
                   {"deadline_misses", m.deadline_misses},
                   {"ticks", ticks},
                   {"loop_rate_hz", 1.0 / config.dt}};
+  // What the problem tracks: pressures, or (the joint) an angle.
+  if (mpc.n_joints() > 0) {
+    j["metrics"]["angle_rmse_rad"] = m.angle_rmse_rad;
+    j["metrics"]["angle_max_error_rad"] = m.angle_max_error_rad;
+  } else {
+    j["metrics"]["rmse_kPa"] = m.rmse_kPa;
+    j["metrics"]["max_error_kPa"] = m.max_error_kPa;
+  }
   return j;
 }
 

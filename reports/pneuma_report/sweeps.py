@@ -1,6 +1,7 @@
 """Sweep figures: heat maps over horizon.N x horizon.dt, and Pareto plots.
 
-Error: metrics.rmse_kPa for closed-loop lines, cost J otherwise.
+Error: metrics.rmse_kPa for closed-loop lines (metrics.angle_rmse_rad for
+the joint, which tracks an angle), cost J otherwise.
 Compute: metrics.compute_ms_p50 when present, else solve_time_s * 1e3.
 Repeats of one grid point are folded by their median. Grid keys other than
 horizon.N / horizon.dt split the heat maps (one pair per combination).
@@ -29,6 +30,7 @@ class Cell:
     computes: list = field(default_factory=list)
     p50_used: bool = True
     statuses: list = field(default_factory=list)
+    unit: str = "kPa"  # closed loop: the tracking error's unit (rad for the joint)
 
     @property
     def error(self):
@@ -43,7 +45,15 @@ def mode_of(rec):
     m = rec.get("mode")
     if isinstance(m, str) and m:
         return m
-    return "closed_loop" if finite(get_path(rec, "metrics", "rmse_kPa")) else "open_loop"
+    return "closed_loop" if finite(closed_loop_error(rec)[0]) else "open_loop"
+
+
+def closed_loop_error(rec):
+    """(tracking RMSE, unit): pressures in kPa, or the joint's angle in rad."""
+    kpa = num(get_path(rec, "metrics", "rmse_kPa"))
+    if finite(kpa):
+        return kpa, "kPa"
+    return num(get_path(rec, "metrics", "angle_rmse_rad")), "rad"
 
 
 def _axis_values(rec):
@@ -67,7 +77,8 @@ def collect(records):
         key = (r["problem"], r["solver"], mode_of(r), str(r.get("plant") or ""), _extra(r))
         cell = groups.setdefault(key, {}).setdefault((n, dt), Cell())
         if key[2] == "closed_loop":
-            cell.errors.append(num(get_path(r, "metrics", "rmse_kPa")))
+            value, cell.unit = closed_loop_error(r)
+            cell.errors.append(value)
         else:
             cell.errors.append(num(r.get("cost")))
         p50 = num(get_path(r, "metrics", "compute_ms_p50"))
@@ -80,9 +91,9 @@ def collect(records):
     return groups
 
 
-def _labels(mode, p50_flags):
+def _labels(mode, p50_flags, unit="kPa"):
     """Axis labels; p50_flags: per plotted value, whether metrics.compute_ms_p50 gave it."""
-    err = "tracking RMSE (kPa)" if mode == "closed_loop" else "cost J (open loop)"
+    err = f"tracking RMSE ({unit})" if mode == "closed_loop" else "cost J (open loop)"
     if p50_flags and all(p50_flags):
         comp = "compute time p50 (ms)"
     elif not any(p50_flags):
@@ -155,7 +166,8 @@ def plot_heatmaps(groups, out_dir):
         if not np.isfinite(E).any() and not np.isfinite(C).any():
             skipped.append(f"sweep heat map {what}: no error or compute values")
             continue
-        err_label, comp_label = _labels(mode, [c.p50_used for c in cells.values() if finite(c.compute)])
+        err_label, comp_label = _labels(mode, [c.p50_used for c in cells.values() if finite(c.compute)],
+                                        next(iter(cells.values())).unit)
         fig, (ax_e, ax_c) = plt.subplots(1, 2, figsize=(11.5, 4.6))
         _heat(ax_e, fig, E, ns, dts, err_label, err_label)
         _heat(ax_c, fig, C, ns, dts, comp_label, comp_label)
@@ -193,9 +205,11 @@ def plot_pareto(groups, colours, out_dir):
     for kind in sorted(by_kind):
         problem, mode, plant = kind
         pts, tags, solvers, p50_flags = [], [], [], []
+        unit = "kPa"
         for solver, extra, cells in by_kind[kind]:
             for (n, d), cell in cells.items():
                 x, y = cell.compute, cell.error
+                unit = cell.unit
                 if finite(x) and finite(y):
                     pts.append((x, y))
                     p50_flags.append(cell.p50_used)
@@ -208,7 +222,7 @@ def plot_pareto(groups, colours, out_dir):
         if not pts:
             skipped.append(f"Pareto plot {what}: no entry with both error and compute time")
             continue
-        err_label, comp_label = _labels(mode, p50_flags)
+        err_label, comp_label = _labels(mode, p50_flags, unit)
         fig, ax = plt.subplots(figsize=(8, 5.6))
         for k, solver in enumerate(sorted(set(solvers))):
             sel = [i for i, s in enumerate(solvers) if s == solver]

@@ -51,8 +51,8 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
   std::vector<double> compute_ms;
   std::deque<PlantSample> history;  // samples not yet planned from (latency > 0)
   std::vector<double> u(n, c.u_safe()), u_prev(n, c.u_safe()), u_lo(n, 1e9), u_hi(n, -1e9);
-  double sq = 0;
-  long count = 0;
+  double sq = 0, sq_th = 0;
+  long count = 0, count_th = 0;
   int delay_ticks = 0;
   c.Reset();
   if (trace) {
@@ -107,11 +107,22 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
         trace->u[a].push_back(u[a]);
       }
     }
+    for (int j = 0; j < c.n_joints(); ++j) {
+      double th = 0, th_des = 0;
+      c.Angle(j, s, th, th_des);
+      const double err = th_des - th;
+      if (s.t >= o.settle_s && std::isfinite(err)) {
+        sq_th += err * err;
+        ++count_th;
+        m.angle_max_error_rad = std::max(m.angle_max_error_rad, std::abs(err));
+      }
+    }
     if (trace) trace->t.push_back(s.t);
     u_prev = u;
     plant.Apply(u.data());
   }
   m.rmse_kPa = count ? std::sqrt(sq / count) : 0;
+  m.angle_rmse_rad = count_th ? std::sqrt(sq_th / count_th) : 0;
   // Fraction of the valve's hardware range [-5, 5] V the commands spanned.
   for (int a = 0; a < n; ++a) m.valve_range_fraction += std::max(0.0, u_hi[a] - u_lo[a]) / 10.0 / n;
   m.compute_ms_p50 = Percentile(compute_ms, 0.5);

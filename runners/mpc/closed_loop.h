@@ -25,7 +25,8 @@ struct ClosedLoopOptions {
 };
 
 struct ClosedLoopMetrics {
-  double rmse_kPa = 0, max_error_kPa = 0;     ///< over all actuators, after settle_s
+  double rmse_kPa = 0, max_error_kPa = 0;     ///< over all actuators, after settle_s (pressure tracking)
+  double angle_rmse_rad = 0, angle_max_error_rad = 0;  ///< over all joints, after settle_s (the joint problem)
   double command_total_variation = 0;         ///< sum |u_k - u_{k-1}| / n_act [V]
   double valve_range_fraction = 0;            ///< (max u - min u) / 10 V (the valve's [-5, 5] V), mean over actuators
   double compute_ms_p50 = 0, compute_ms_p99 = 0, compute_ms_max = 0;

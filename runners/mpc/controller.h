@@ -31,8 +31,13 @@ class Controller {
   virtual void PlanNow(const PlantSample& s) = 0;
   /// The commands for s, from the current policy; never blocks or allocates.
   virtual ReplyOutcome Reply(const PlantSample& s, uint64_t now_ns, double* u) = 0;
-  /// Desired pressure of actuator a at time t [Pa] (for logs and metrics).
+  /// Desired pressure of actuator a at time t [Pa] (for logs and metrics);
+  /// NaN when the problem tracks something else (the joint's angle).
   virtual double DesiredPressure(int a, double t) const = 0;
+  /// Joints whose angle the controller tracks (joint problems), and joint
+  /// j's estimated and desired angle at s [rad] (for logs and metrics).
+  virtual int n_joints() const { return 0; }
+  virtual void Angle(int, const PlantSample&, double& th, double& th_des) const { th = th_des = 0; }
   virtual void StartPlanner() {}
   virtual void StopPlanner() {}
   virtual PlannerStats planner_stats() const { return {}; }

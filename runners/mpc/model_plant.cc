@@ -1,5 +1,6 @@
 #include <stdexcept>
 
+#include "models/joint.h"
 #include "problems/build_problem.h"
 #include "runners/mpc/plant.h"
 
@@ -10,8 +11,10 @@ class ModelPlant final : public Plant {
  public:
   explicit ModelPlant(const ProblemConfig& c) : p_(BuildProblem(c)) {
     n_act_ = static_cast<int>(p_.pressure_index.size());
-    if (n_act_ < 1 || n_act_ > kMaxActuators || p_.nx() != 2 * n_act_)
-      throw std::invalid_argument(p_.name + ": the model plant simulates chamber actuators only");
+    joint_ = !c.hand && c.model == ModelKind::kJoint;
+    joint_params_ = c.joint;
+    if (n_act_ < 1 || n_act_ > kMaxActuators || (p_.nx() != 2 * n_act_ && !joint_))
+      throw std::invalid_argument(p_.name + ": the model plant simulates chamber actuators or the joint only");
     // One stage of the problem's map per tick, with the inputs of time t.
     p_.N = 1;
     p_.Resample();
@@ -32,6 +35,8 @@ class ModelPlant final : public Plant {
       s.p[a] = x_[p_.pressure_index[a]] * 1e6;
       s.v[a] = in[a].v;
       s.v_dot[a] = in[a].v_dot;
+      // The joint's muscles: the volumes the angle sets (what a rig's sensors report).
+      if (joint_) JointChamberVolume(joint_params_, a, x_[0], x_[1], s.v[a], s.v_dot[a]);
     }
     s.bad_mask = 0;
   }
@@ -46,6 +51,8 @@ class ModelPlant final : public Plant {
  private:
   Problem p_;
   int n_act_ = 0;
+  bool joint_ = false;
+  JointParams joint_params_;
   double t_ = 0;
   Eigen::VectorXd x_, xn_;
   std::unique_ptr<DynamicsData> data_;

@@ -18,22 +18,18 @@ double Seconds() {
 }  // namespace
 
 MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver> solver, MpcSettings settings)
-    : problem_(BuildProblem(config)), solver_(std::move(solver)), settings_(settings) {
-  n_act_ = static_cast<int>(problem_.pressure_index.size());
-  bool chambers = n_act_ >= 1 && n_act_ <= kMaxActuators && problem_.nx() == 2 * n_act_ && problem_.nu() == n_act_ &&
-                  problem_.n_exo() == n_act_;
-  for (int a = 0; chambers && a < n_act_; ++a) chambers = problem_.pressure_index[a] == 2 * a;
-  if (!chambers)
-    throw std::invalid_argument(problem_.name +
-                                ": MPC over the wire needs chamber actuators with state [p, w] each "
-                                "(the joint problem needs an angle estimate from the length sensors, not built yet)");
+    : problem_(BuildProblem(config)),
+      state_map_(StateMap::For(config, problem_)),
+      solver_(std::move(solver)),
+      settings_(settings) {
+  n_act_ = state_map_->n_act();
   if (!(settings_.feedback >= 0 && settings_.feedback <= 1))
     throw std::invalid_argument("--feedback: expected a scale in [0, 1]");
   if (settings_.iterations < 1) throw std::invalid_argument("--iterations: expected >= 1");
   solver_->Set("max_iterations", std::to_string(settings_.iterations));
   solver_->Setup(problem_, problem_.N);
   warm_.Resize(problem_.N, problem_.nx(), problem_.nu());
-  x0_.setZero(problem_.nx());
+  x0_ = problem_.x0;  // the estimate an actuator flagged bad keeps until it is good again
   inputs_.assign(n_act_, ActuatorInputs{});
   policies_.ForEach([&](Policy& p) { p.Resize(problem_.N, problem_); });
   for (auto& u : last_u_) u.store(settings_.u_safe);
@@ -46,6 +42,9 @@ MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver
   predict_data_ = problem_.dynamics->CreateData();
   if (!(settings_.disturbance_gain >= 0 && settings_.disturbance_gain <= 1))
     throw std::invalid_argument("disturbance gain: expected a value in [0, 1]");
+  if (settings_.disturbance_gain > 0 && state_map_->n_joints() > 0)
+    throw std::invalid_argument(problem_.name + ": the disturbance estimate shifts pressure references; "
+                                "this problem tracks a joint angle (use --disturbance-gain 0)");
 }
 
 MpcController::~MpcController() { StopPlanner(); }
@@ -85,18 +84,18 @@ void MpcController::Plan(const PlantSample& s) {
     problem_.dynamics->Step(problem_.View(0), last_x_model_, last_u_plan_, predicted_, *predict_data_);
     for (int a = 0; a < n_act_; ++a) {
       if ((s.bad_mask >> a) & 1u) continue;
-      const double innovation = s.p[a] * 1e-6 - bias_[a].load() - predicted_[2 * a];
+      const double innovation = s.p[a] * 1e-6 - bias_[a].load() - predicted_[problem_.pressure_index[a]];
       if (std::isfinite(innovation)) bias_[a].store(bias_[a].load() + gain * innovation);
     }
   }
   // x0 (model coordinates) from the measurement and the command last sent;
   // inputs held over the horizon.
   for (int a = 0; a < n_act_; ++a) {
-    const bool bad = (s.bad_mask >> a) & 1u;
-    x0_[2 * a] = bad ? problem_.x0[2 * a] : s.p[a] * 1e-6 - bias_[a].load();
-    x0_[2 * a + 1] = last_u_[a].load();
-    if (!bad) inputs_[a] = ActuatorInputs{s.v[a], s.v_dot[a], s.p_c, s.p_r};
+    w_plan_[a] = last_u_[a].load();
+    bias_plan_[a] = bias_[a].load();
   }
+  state_map_->ToState(s, w_plan_.data(), bias_plan_.data(), x0_.data());
+  state_map_->ToInputs(s, inputs_.data());
   // The horizon starts where the policy will first be used: at the sample
   // itself, or (answered sample, plan_ahead) one tick later.
   const bool ahead = settings_.plan_ahead && s.answered;
@@ -163,9 +162,10 @@ ReplyOutcome MpcController::Reply(const PlantSample& s, uint64_t now_ns, double*
   bool usable = policy.valid();
   if (usable) {
     for (int a = 0; a < n_act_; ++a) {
-      x_scratch_[2 * a] = s.p[a] * 1e-6 - bias_[a].load();  // model coordinates, as the plan
-      x_scratch_[2 * a + 1] = last_u_[a].load();
+      w_reply_[a] = last_u_[a].load();
+      bias_reply_[a] = bias_[a].load();
     }
+    state_map_->ToState(s, w_reply_.data(), bias_reply_.data(), x_scratch_.data());  // model coordinates, as the plan
     const bool inside = policy.Action(s.t, x_scratch_.data(), settings_.feedback, u);
     if (!inside) {
       out.flags |= kReplyPastHorizon;
@@ -207,7 +207,13 @@ void MpcController::ShiftReferences() {
 
 double MpcController::DesiredPressure(int a, double t) const {
   const Problem& p = problem_.separable() ? problem_.blocks[a] : problem_;
-  return p.references.empty() ? std::nan("") : p.references[0]->At(t) * 1e6;
+  const int channel = problem_.separable() ? p.pressure_ref_index[0] : p.pressure_ref_index[a];
+  return channel < 0 ? std::nan("") : p.references[channel]->At(t) * 1e6;
+}
+
+void MpcController::Angle(int, const PlantSample& s, double& th, double& th_des) const {
+  th = state_map_->Angle(s, 0);
+  th_des = problem_.references[0]->At(s.t);  // the joint problem's one reference: the angle [rad]
 }
 
 void MpcController::StartPlanner() {

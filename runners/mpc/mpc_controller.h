@@ -11,6 +11,7 @@
 #include "problems/ocp.h"
 #include "problems/problem_config.h"
 #include "runners/mpc/controller.h"
+#include "runners/mpc/state_map.h"
 #include "runners/mpc/triple_buffer.h"
 #include "solvers/policy.h"
 #include "solvers/solver.h"
@@ -38,8 +39,8 @@ struct MpcSettings {
 
 class MpcController final : public Controller {
  public:
-  /// Throws std::invalid_argument when the problem is not made of chamber
-  /// blocks x = [p, w] per actuator (the joint needs an angle estimate).
+  /// Throws std::invalid_argument when no sensor set reaches the problem's
+  /// state (see StateMap: chamber blocks [p, w] per actuator, or the joint).
   MpcController(const ProblemConfig& config, std::unique_ptr<Solver> solver, MpcSettings settings);
   ~MpcController() override;
 
@@ -51,6 +52,8 @@ class MpcController final : public Controller {
   void PlanNow(const PlantSample& s) override;
   ReplyOutcome Reply(const PlantSample& s, uint64_t now_ns, double* u) override;
   double DesiredPressure(int a, double t) const override;
+  int n_joints() const override { return state_map_->n_joints(); }
+  void Angle(int j, const PlantSample& s, double& th, double& th_des) const override;
   void StartPlanner() override;
   void StopPlanner() override;
   PlannerStats planner_stats() const override;
@@ -69,6 +72,7 @@ class MpcController final : public Controller {
   void PlannerLoop();
 
   Problem problem_;
+  std::unique_ptr<StateMap> state_map_;
   std::unique_ptr<Solver> solver_;
   MpcSettings settings_;
   int n_act_ = 0;
@@ -98,6 +102,8 @@ class MpcController final : public Controller {
   std::array<std::atomic<double>, kMaxActuators> last_u_;
   uint64_t last_policy_stamp_ = 0;
   std::array<double, 2 * kMaxActuators> x_scratch_{};
+  // Plain copies of last_u_ and bias_ for the state map, one set per thread.
+  std::array<double, kMaxActuators> w_plan_{}, bias_plan_{}, w_reply_{}, bias_reply_{};
 };
 
 }  // namespace pneuma

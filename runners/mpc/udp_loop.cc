@@ -47,7 +47,7 @@ nlohmann::json DropsJson(const SessionCounters& c) {
 }  // namespace
 
 nlohmann::json UdpLoopSummary::ToJson() const {
-  return {{"states_answered", states_answered}, {"hellos", hellos},
+  nlohmann::json j = {{"states_answered", states_answered}, {"hellos", hellos},
           {"dropped", dropped},                 {"faults_sent", faults_sent},
           {"faults_received", faults_received}, {"safe_replies", safe_replies},
           {"late_replies", late_replies},       {"planner_failures", planner_failures},
@@ -58,8 +58,6 @@ nlohmann::json UdpLoopSummary::ToJson() const {
           {"policy_first_use_age_ms_p50", first_use_age_ms_p50},
           {"policy_first_use_age_ms_p99", first_use_age_ms_p99},
           {"reply_scheduling", reply_scheduling},
-          {"rmse_kPa", rmse_kPa},
-          {"max_error_kPa", max_error_kPa},
           {"states", {{"newer", states_newer}, {"duplicate", states_duplicate}, {"older", states_older}}},
           {"past_horizon_replies", past_horizon_replies},
           {"bad_sensor_replies", bad_sensor_replies},
@@ -75,6 +73,15 @@ nlohmann::json UdpLoopSummary::ToJson() const {
              {{"1", faults_received_by_code[1]}, {"2", faults_received_by_code[2]},
               {"3", faults_received_by_code[3]}, {"4", faults_received_by_code[4]},
               {"other", faults_received_by_code[0]}}}}}};
+  // What the problem tracks: pressures per actuator, or joint angles.
+  if (angle_rmse_rad.empty()) {
+    j["rmse_kPa"] = rmse_kPa;
+    j["max_error_kPa"] = max_error_kPa;
+  } else {
+    j["angle_rmse_rad"] = angle_rmse_rad;
+    j["angle_max_error_rad"] = angle_max_error_rad;
+  }
+  return j;
 }
 
 UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
@@ -93,15 +100,18 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   lag_ms.reserve(capacity);
   first_use_age_ms.reserve(capacity);
   std::vector<TickRecord> ticks;
-  std::vector<float> tick_p, tick_u, tick_pdes;
+  const int nj = c.n_joints();
+  std::vector<float> tick_p, tick_u, tick_pdes, tick_th, tick_thdes;
   if (!o.log_path.empty()) {
     ticks.reserve(capacity);
     tick_p.reserve(capacity * n);
     tick_u.reserve(capacity * n);
     tick_pdes.reserve(capacity * n);
+    tick_th.reserve(capacity * nj);
+    tick_thdes.reserve(capacity * nj);
   }
-  std::vector<double> sq(n, 0), max_err(n, 0);
-  std::vector<long> err_count(n, 0);
+  std::vector<double> sq(n, 0), max_err(n, 0), sq_th(nj, 0), max_err_th(nj, 0);
+  std::vector<long> err_count(n, 0), err_count_th(nj, 0);
   UdpLoopSummary summary;
   uint8_t in[kMaxDatagramSize], out[kMaxDatagramSize];
   double u[kMaxActuators];
@@ -203,6 +213,16 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
           ++err_count[a];
           max_err[a] = std::max(max_err[a], std::abs(e));
         }
+        for (int j = 0; j < nj; ++j) {
+          if ((sample.bad_mask >> (2 * j)) & 3u) continue;  // both muscles' volumes make the angle
+          double th = 0, th_des = 0;
+          c.Angle(j, sample, th, th_des);
+          const double e = th_des - th;
+          if (!std::isfinite(e)) continue;
+          sq_th[j] += e * e;
+          ++err_count_th[j];
+          max_err_th[j] = std::max(max_err_th[j], std::abs(e));
+        }
       }
       if (action.state_advanced) {
         if (!o.log_path.empty() && ticks.size() < ticks.capacity()) {
@@ -214,6 +234,12 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
             tick_p.push_back(static_cast<float>(sample.p[a] * 1e-3));
             tick_u.push_back(static_cast<float>(u[a]));
             tick_pdes.push_back(static_cast<float>(c.DesiredPressure(a, sample.t) * 1e-3));
+          }
+          for (int j = 0; j < nj; ++j) {
+            double th = 0, th_des = 0;
+            c.Angle(j, sample, th, th_des);
+            tick_th.push_back(static_cast<float>(th));
+            tick_thdes.push_back(static_cast<float>(th_des));
           }
         }
       }
@@ -286,6 +312,10 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
     summary.rmse_kPa.push_back(err_count[a] ? std::sqrt(sq[a] / err_count[a]) : 0.0);
     summary.max_error_kPa.push_back(max_err[a]);
   }
+  for (int j = 0; j < nj; ++j) {
+    summary.angle_rmse_rad.push_back(err_count_th[j] ? std::sqrt(sq_th[j] / err_count_th[j]) : 0.0);
+    summary.angle_max_error_rad.push_back(max_err_th[j]);
+  }
   if (!o.log_path.empty()) {
     std::ofstream log(o.log_path);
     if (!log) throw std::runtime_error(fmt::format("{}: cannot write the tick log", o.log_path));
@@ -300,7 +330,11 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       std::vector<float> pd(tick_pdes.begin() + i * n, tick_pdes.begin() + (i + 1) * n);
       j["p_kPa"] = p;
       j["u"] = uu;
-      j["pdes_kPa"] = pd;
+      j["pdes_kPa"] = pd;  // NaN (null) where the problem tracks an angle
+      if (nj > 0) {
+        j["th_rad"] = std::vector<float>(tick_th.begin() + i * nj, tick_th.begin() + (i + 1) * nj);
+        j["thdes_rad"] = std::vector<float>(tick_thdes.begin() + i * nj, tick_thdes.begin() + (i + 1) * nj);
+      }
       log << j.dump() << "\n";
     }
   }

@@ -50,7 +50,8 @@ struct UdpLoopSummary {
   double lag_ms_p50 = 0, lag_ms_p99 = 0;  ///< policy lag: state received -> policy published
   double first_use_age_ms_p50 = 0, first_use_age_ms_p99 = 0;  ///< state received -> first reply using it
   std::string reply_scheduling;  ///< the reply thread's policy, e.g. "SCHED_FIFO 20"
-  std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator
+  std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator (pressure-tracking problems)
+  std::vector<double> angle_rmse_rad, angle_max_error_rad;  ///< per joint (the joint problem)
   nlohmann::json ToJson() const;
 };
 

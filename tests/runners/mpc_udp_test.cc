@@ -72,7 +72,8 @@ bool Listening(pid_t mpc, const std::string& err_path) {
   return false;
 }
 
-int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 30000; }
+// Below the kernel's ephemeral range (32768+), where other tests' port-0 sockets land.
+int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 12000; }
 
 TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
   const std::string dir = TempDir();
@@ -111,6 +112,45 @@ TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
   EXPECT_FALSE(m["reply_scheduling"].get<std::string>().empty());
   // Loose: the tracking works over the wire (the strict figures are benchmarks).
   EXPECT_LT(m["rmse_kPa"][0].get<double>(), 15.0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MpcUdp, JointOverTheWireTracksTheAngle) {
+  // joint-1dof against the rig's two muscles on one joint: the controller
+  // estimates the angle from the volume sensors (StateMap).
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(5));
+  const std::string problem = std::string(PNEUMA_SOURCE_DIR) + "/problems/files/joint-1dof-rig.yaml";
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", problem, "--iterations", "4", "--summary",
+                           dir + "/mpc.json", "--log", dir + "/mpc.jsonl"},
+                          dir + "/mpc.err");
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "2", "--mode", "hand", "--rate", "200",
+                           "--duration", "4", "--summary", dir + "/rig.json"},
+                          dir + "/rig.err");
+  EXPECT_EQ(Wait(rig), 0);
+  kill(mpc, SIGTERM);
+  EXPECT_EQ(Wait(mpc), 0);
+  const auto r = ReadJson(dir + "/rig.json"), m = ReadJson(dir + "/mpc.json");
+  ASSERT_TRUE(r.is_object() && m.is_object());
+  const uint64_t ticks = r["ticks"];
+  std::printf("joint over UDP: %llu ticks, %llu answered, %llu late, angle RMSE %.4f rad, max %.4f rad\n",
+              static_cast<unsigned long long>(ticks), static_cast<unsigned long long>(m["states_answered"].get<uint64_t>()),
+              static_cast<unsigned long long>(m["late_replies"].get<uint64_t>()),
+              m["angle_rmse_rad"][0].get<double>(), m["angle_max_error_rad"][0].get<double>());
+  EXPECT_GE(m["states_answered"].get<uint64_t>(), ticks);
+  EXPECT_LE(m["late_replies"].get<uint64_t>(), ticks / 100);
+  EXPECT_FALSE(m.contains("rmse_kPa")) << "the joint tracks an angle; no pressure RMSE";
+  // Measured 0.004 rad here (idle or loaded); loose for sanitizer builds,
+  // still far below an untracked joint's 0.21 rad (the sine's RMS).
+  EXPECT_LT(m["angle_rmse_rad"][0].get<double>(), 0.06);
+  // The log carries the angle and its reference; pressures have no reference.
+  std::ifstream log(dir + "/mpc.jsonl");
+  std::string line;
+  ASSERT_TRUE(static_cast<bool>(std::getline(log, line)));
+  const auto first = nlohmann::json::parse(line);
+  EXPECT_TRUE(first.contains("th_rad") && first.contains("thdes_rad"));
+  EXPECT_TRUE(first["pdes_kPa"][0].is_null());
   std::filesystem::remove_all(dir);
 }
 
