@@ -4,6 +4,7 @@
 // the stacked dense path, and the block path on 1 vs 2 threads.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstring>
 #include <memory>
 #include <ostream>
@@ -30,26 +31,31 @@ std::unique_ptr<MpcController> MakeController(const ProblemConfig& cfg, const st
   return std::make_unique<MpcController>(cfg, std::move(solver), ms);
 }
 
-// Drives the planning model in closed loop with `lead`; every controller plans
-// on the same samples. times[c] gets one sample per tick after the warm-up.
+// Drives the planning model in closed loop with the first controller; every
+// controller answers and plans on the same samples, as the real-time runner
+// does: reply from the current policy, then plan from the answered sample
+// (for the next tick). times[c] gets one sample per tick after the warm-up.
 // `every[c]` > 1 plans controller c only on every such tick (the slow dense path).
 void RunTicks(Plant& plant, std::vector<MpcController*> ctrls, int ticks, std::vector<int> every,
               std::vector<std::vector<Sample>>& times, const std::function<void(int)>& after_plan = {}) {
-  PlantSample s;
+  PlantSample s, answered;
   double u[kMaxActuators], scratch[kMaxActuators];
   times.assign(ctrls.size(), {});
   for (int t = 0; t < kWarmupTicks + ticks; ++t) {
     plant.Sample(s);
     for (size_t c = 0; c < ctrls.size(); ++c) {
+      double* out = c == 0 ? u : scratch;  // each keeps its own w = last command
+      ctrls[c]->Reply(s, 0, out);
       if (t >= kWarmupTicks && (t - kWarmupTicks) % every[c] != 0) continue;
+      answered = s;
+      answered.answered = true;
+      std::copy(out, out + ctrls[c]->n_act(), answered.u_answered.begin());
       const double w0 = WallSeconds(), c0 = ThreadCpuSeconds();
-      ctrls[c]->PlanNow(s);
+      ctrls[c]->PlanNow(answered);
       const Sample took{WallSeconds() - w0, ThreadCpuSeconds() - c0};
       if (t >= kWarmupTicks) times[c].push_back(took);
     }
     if (after_plan && t >= kWarmupTicks) after_plan(t);
-    ctrls[0]->Reply(s, 0, u);
-    for (size_t c = 1; c < ctrls.size(); ++c) ctrls[c]->Reply(s, 0, scratch);  // keeps each one's w = last command
     plant.Apply(u);
   }
 }

@@ -3,6 +3,8 @@
 //   build/tests/bench/bench_ddp [--benchmark_filter=RE]
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+
 #include "problems/build_problem.h"
 #include "problems/registry.h"
 #include "runners/mpc/mpc_controller.h"
@@ -22,17 +24,24 @@ void Hand40Update(benchmark::State& state, const char* separable, int threads) {
   auto plant = MakeModelPlant(cfg);
   PlantSample s;
   double u[kMaxActuators];
-  for (int t = 0; t < 5; ++t) {  // past the cold start
+  // As the real-time runner: answer the sample, then plan from it for the next tick.
+  auto answer = [&] {
     plant->Sample(s);
-    c.PlanNow(s);
     c.Reply(s, 0, u);
+    s.answered = true;
+    std::copy(u, u + c.n_act(), s.u_answered.begin());
+  };
+  for (int t = 0; t < 5; ++t) {  // past the cold start
+    answer();
+    c.PlanNow(s);
     plant->Apply(u);
   }
   for (auto _ : state) {
-    plant->Sample(s);
+    state.PauseTiming();
+    answer();
+    state.ResumeTiming();
     c.PlanNow(s);
     state.PauseTiming();
-    c.Reply(s, 0, u);
     plant->Apply(u);
     state.ResumeTiming();
   }
