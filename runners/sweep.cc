@@ -73,6 +73,8 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   const std::string solver_name = solver->name();
   MpcSettings ms;
   ms.iterations = solver->settings().max_iterations < 200 ? solver->settings().max_iterations : 10;
+  // A tolerance the study sets is the planner's; the solvers' offline default is replaced by the MPC's.
+  if (solver->settings().tolerance != SolverSettings{}.tolerance) ms.tolerance = solver->settings().tolerance;
   MpcController mpc(config, std::move(solver), ms);
   std::unique_ptr<Plant> plant;
   if (spec.plant == "model") {

@@ -37,6 +37,7 @@ struct MpcOptions {
   std::string controller = "mpc";
   double feedback = 0.2;
   int iterations = 10;
+  double tolerance = MpcSettings{}.tolerance;
   double disturbance_gain = 0.0;
   double duration = 0;
   double rate = 200;
@@ -87,11 +88,17 @@ void RunMpc(const MpcOptions& o) {
     for (const auto& kv : o.sets) {
       const auto eq = kv.find('=');
       if (eq == std::string::npos) throw std::invalid_argument(fmt::format("--set expects key=value, got '{}'", kv));
-      solver->Set(kv.substr(0, eq), kv.substr(eq + 1));
+      const std::string key = kv.substr(0, eq);
+      // The controller sets these per update; a --set would be overridden.
+      if (key == "max_iterations" || key == "tolerance")
+        throw std::invalid_argument(fmt::format("--set {}: the planner's {} is --{}", key, key,
+                                                key == "tolerance" ? "tolerance" : "iterations"));
+      solver->Set(key, kv.substr(eq + 1));
     }
     MpcSettings ms;
     ms.feedback = o.feedback;
     ms.iterations = o.iterations;
+    ms.tolerance = o.tolerance;
     ms.disturbance_gain = o.disturbance_gain;
     ms.plan_ahead = o.plan_ahead;
     controller = std::make_unique<MpcController>(config, std::move(solver), ms);
@@ -163,6 +170,7 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--controller", o->controller, "mpc (default) or pidf");
   cmd->add_option("--feedback", o->feedback, "Scale of the feedback gains, 0..1 (default 0.2)");
   cmd->add_option("--iterations", o->iterations, "Solver iterations per planner update (default 10)");
+  cmd->add_option("--tolerance", o->tolerance, "Relative cost tolerance of a planner update (default 1e-6)");
   cmd->add_option("--disturbance-gain", o->disturbance_gain,
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
   cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");

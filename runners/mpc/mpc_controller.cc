@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "fmt/format.h"
 #include "hardware/latency_stats.h"
 #include "problems/build_problem.h"
 
@@ -26,7 +27,9 @@ MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver
   if (!(settings_.feedback >= 0 && settings_.feedback <= 1))
     throw std::invalid_argument("--feedback: expected a scale in [0, 1]");
   if (settings_.iterations < 1) throw std::invalid_argument("--iterations: expected >= 1");
+  if (!(settings_.tolerance > 0)) throw std::invalid_argument("--tolerance: expected a relative tolerance > 0");
   solver_->Set("max_iterations", std::to_string(settings_.iterations));
+  solver_->Set("tolerance", fmt::format("{}", settings_.tolerance));
   solver_->Setup(problem_, problem_.N);
   warm_.Resize(problem_.N, problem_.nx(), problem_.nu());
   x0_ = problem_.x0;  // the estimate an actuator flagged bad keeps until it is good again

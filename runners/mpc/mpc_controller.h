@@ -21,6 +21,10 @@ namespace pneuma {
 struct MpcSettings {
   double feedback = 0.2;    ///< scale of the local feedback gains (the paper's ~20 %)
   int iterations = 10;      ///< solver iterations per planner update
+  /// Relative cost tolerance of a planner update. The solvers' offline
+  /// default (1e-9) over-solves a plan that the next tick replaces: on the
+  /// hand a 1e-6 update stops a confirming forward pass earlier.
+  double tolerance = 1e-6;
   double u_safe = -1.0;     ///< safe command (vent) [V]
   /// Offset-free tracking: gain of the per-actuator output-disturbance
   /// estimate b (p_plant = p_model + b) updated from the one-step prediction

@@ -390,6 +390,19 @@ void DdpKernel<NX, NU>::Run(const Problem& p, const Trajectory* warm, const Solv
         r.message = "feed-forward gradient below tolerance";
         break;
       }
+      // The unregularized quadratic model predicts that even the full step
+      // gains less than the tolerance relative to J: the current trajectory
+      // is optimal to that. Stopping here skips the forward pass that would
+      // only confirm it (a rollout with derivatives no backward pass uses),
+      // and the gains are this pass's, on the returned trajectory. Relative
+      // without the max(1, J) floor of the step test below: stopping before
+      // the step leaves its gain behind, which the floor would let reach
+      // 1e-6 of a small J (the step, taken, leaves about its square).
+      if (mu < 1e-5 && -(dV1_ + dV2_) <= s.tolerance * std::abs(cost_)) {
+        r.status = SolveStatus::kConverged;
+        r.message = "expected reduction below tolerance";
+        break;
+      }
       if (iterations >= max_iterations) break;
       if (Now() - t_start > s.time_limit_s) {
         r.status = SolveStatus::kTimeLimit;
