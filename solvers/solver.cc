@@ -57,9 +57,7 @@ int ParseInt(const std::string& key, const std::string& value) {
 }
 
 Solver::Solver(SolverSettings settings) : settings_(settings) {
-  block_task_ = [this](int b) {
-    block_solvers_[b]->Solve(block_problem_->blocks[b], block_warm_start_ ? &block_warm_[b] : nullptr);
-  };
+  block_task_ = [this](int b) { SolveOneBlock(b); };
 }
 Solver::~Solver() = default;
 
@@ -137,9 +135,16 @@ void Solver::Setup(const Problem& p, int max_horizon) {
   else result_.K.ResizeDense(setup_max_n_, setup_nu_, setup_nx_);
   block_solvers_.clear();
   block_warm_.clear();
+  block_x_offset_.clear();
+  block_u_offset_.clear();
   pool_.reset();
   if (p.separable() && settings_.block_mode == BlockMode::kBlocks) {
+    int xo = 0, uo = 0;
     for (const Problem& b : p.blocks) {
+      block_x_offset_.push_back(xo);
+      block_u_offset_.push_back(uo);
+      xo += b.nx();
+      uo += b.nu();
       block_solvers_.push_back(Clone());
       block_solvers_.back()->settings_.threads = 1;
       block_solvers_.back()->Setup(b, setup_max_n_);
@@ -216,41 +221,41 @@ void Solver::Finish(const Problem& p) {
   }
 }
 
+void Solver::SolveOneBlock(int b) {
+  const Problem& p = *block_problem_;
+  const Problem& block = p.blocks[b];
+  const int nx = block.nx(), nu = block.nu(), xo = block_x_offset_[b], uo = block_u_offset_[b];
+  // Slice the warm start (no allocation: sized at Setup).
+  if (block_warm_start_) {
+    Trajectory& w = block_warm_[b];
+    w.xs.resize(p.N + 1);
+    w.us.resize(p.N);
+    for (int k = 0; k <= p.N; ++k) w.xs[k] = block_warm_start_->xs[k].segment(xo, nx);
+    for (int k = 0; k < p.N; ++k) w.us[k] = block_warm_start_->us[k].segment(uo, nu);
+  }
+  const SolveResult& r = block_solvers_[b]->Solve(block, block_warm_start_ ? &block_warm_[b] : nullptr);
+  // Scatter into the stacked trajectory and gains: each block owns its rows.
+  for (int k = 0; k <= p.N; ++k) result_.traj.xs[k].segment(xo, nx) = r.traj.xs[k];
+  for (int k = 0; k < p.N; ++k) {
+    result_.traj.us[k].segment(uo, nu) = r.traj.us[k];
+    if (r.has_gains)
+      for (int i = 0; i < nu; ++i) result_.K.Row(k, uo + i) = r.K.Row(k, i);
+  }
+}
+
 void Solver::SolveBlocks(const Problem& p, const Trajectory* warm_start) {
   const int nb = static_cast<int>(block_solvers_.size());
-  // Slice the warm start into per-block warm starts (no allocation: sized at Setup).
-  if (warm_start) {
-    int xo = 0, uo = 0;
-    for (int b = 0; b < nb; ++b) {
-      const int nx = p.blocks[b].nx(), nu = p.blocks[b].nu();
-      Trajectory& w = block_warm_[b];
-      w.xs.resize(p.N + 1);
-      w.us.resize(p.N);
-      for (int k = 0; k <= p.N; ++k) w.xs[k] = warm_start->xs[k].segment(xo, nx);
-      for (int k = 0; k < p.N; ++k) w.us[k] = warm_start->us[k].segment(uo, nu);
-      xo += nx;
-      uo += nu;
-    }
-  }
   block_problem_ = &p;
-  block_warm_start_ = warm_start != nullptr;
+  block_warm_start_ = warm_start;
   pool_->Run(nb, block_task_);
-  // Gather: the stacked trajectory, cost, status and gains.
+  // Reduce: cost, status, iterations and timings over the blocks.
   result_.status = SolveStatus::kConverged;
   result_.cost = 0;
   result_.objective = 0;
   result_.max_constraint_violation = 0;
   result_.has_gains = true;
-  int xo = 0, uo = 0;
   for (int b = 0; b < nb; ++b) {
     const SolveResult& r = block_solvers_[b]->last_result();
-    const int nx = p.blocks[b].nx(), nu = p.blocks[b].nu();
-    for (int k = 0; k <= p.N; ++k) result_.traj.xs[k].segment(xo, nx) = r.traj.xs[k];
-    for (int k = 0; k < p.N; ++k) {
-      result_.traj.us[k].segment(uo, nu) = r.traj.us[k];
-      if (r.has_gains)
-        for (int i = 0; i < nu; ++i) result_.K.Row(k, uo + i) = r.K.Row(k, i);
-    }
     result_.has_gains = result_.has_gains && r.has_gains;
     if (Severity(r.status) > Severity(result_.status)) {
       result_.status = r.status;
@@ -262,8 +267,6 @@ void Solver::SolveBlocks(const Problem& p, const Trajectory* warm_start) {
     result_.max_constraint_violation = std::max(result_.max_constraint_violation, r.max_constraint_violation);
     result_.timings.model_s += r.timings.model_s;
     result_.timings.linear_algebra_s += r.timings.linear_algebra_s;
-    xo += nx;
-    uo += nu;
   }
 }
 

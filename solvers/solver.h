@@ -92,9 +92,13 @@ class Solver {
   // Block path.
   std::vector<std::unique_ptr<Solver>> block_solvers_;
   std::vector<Trajectory> block_warm_;
+  std::vector<int> block_x_offset_, block_u_offset_;  // each block's first state and command in the stack
   std::unique_ptr<BlockPool> pool_;
   const Problem* block_problem_ = nullptr;
-  bool block_warm_start_ = false;
+  const Trajectory* block_warm_start_ = nullptr;
+  // Each block task slices its warm start in and writes its result out, so
+  // the copies run on the pool's threads too.
+  void SolveOneBlock(int b);
   std::function<void(int)> block_task_;  // built once in the constructor: no allocation per solve
 };
 
