@@ -4,11 +4,14 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <array>
+#include <functional>
 
 #include "problems/build_problem.h"
 #include "problems/registry.h"
 #include "runners/mpc/mpc_controller.h"
 #include "runners/mpc/plant.h"
+#include "solvers/block_pool.h"
 #include "solvers/registry.h"
 
 namespace pneuma {
@@ -36,16 +39,20 @@ void Hand40Update(benchmark::State& state, const char* separable, int threads) {
     c.PlanNow(s);
     plant->Apply(u);
   }
+  double solve_s = 0;
   for (auto _ : state) {
     state.PauseTiming();
     answer();
     state.ResumeTiming();
     c.PlanNow(s);
     state.PauseTiming();
+    solve_s += c.last_solve().timings.solve_s;
     plant->Apply(u);
     state.ResumeTiming();
   }
   state.counters["iterations"] = c.last_solve().iterations;
+  // The solver's share of the update (the rest: state, inputs and reference window, warm shift, policy copy).
+  state.counters["solve_ms"] = benchmark::Counter(solve_s * 1e3, benchmark::Counter::kAvgIterations);
 }
 void BM_Hand40UpdateBlocks(benchmark::State& s) { Hand40Update(s, "blocks", 1); }
 void BM_Hand40UpdateBlocks2Threads(benchmark::State& s) { Hand40Update(s, "blocks", 2); }
@@ -53,6 +60,34 @@ void BM_Hand40UpdateStacked(benchmark::State& s) { Hand40Update(s, "stacked", 1)
 BENCHMARK(BM_Hand40UpdateBlocks)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hand40UpdateBlocks2Threads)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Hand40UpdateStacked)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// A cold hand-40 block solve repeated on unchanged problem data: the block
+// path's parallel efficiency without the MPC update's serial share.
+void BM_Hand40ColdSolveBlocks(benchmark::State& state) {
+  const Problem p = BuildProblem(ShippedProblemConfig("hand-40"));
+  auto solver = MakeSolver("boxddp");
+  solver->Set("threads", std::to_string(state.range(0)));
+  solver->Setup(p);
+  for (auto _ : state) benchmark::DoNotOptimize(solver->Solve(p).cost);
+  state.counters["iterations"] = solver->last_result().iterations;
+}
+BENCHMARK(BM_Hand40ColdSolveBlocks)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The block pool's own cost per Run: 40 tasks of ~1 us (the hand's blocks take ~20 us each).
+void BM_BlockPoolRun(benchmark::State& state) {
+  BlockPool pool(static_cast<int>(state.range(0)));
+  std::array<double, 40> out{};
+  const std::function<void(int)> task = [&](int i) {
+    double x = i;
+    for (int k = 0; k < 300; ++k) x = x * 0.999 + 1e-3;
+    out[i] = x;
+  };
+  for (auto _ : state) {
+    pool.Run(40, task);
+    benchmark::DoNotOptimize(out.data());
+  }
+}
+BENCHMARK(BM_BlockPoolRun)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 // A cold solve of a shipped problem; the counter gives the time per iteration.
 void ColdSolve(benchmark::State& state, const char* problem, const char* solver_name) {
