@@ -17,6 +17,7 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tests/timing_scale.h"
@@ -75,23 +76,37 @@ bool Listening(pid_t mpc, const std::string& err_path) {
 // Below the kernel's ephemeral range (32768+), where other tests' port-0 sockets land.
 int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 12000; }
 
-TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
-  const std::string dir = TempDir();
-  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(0));
-  // The controller runs open-ended and is stopped (SIGTERM, a clean
-  // shutdown) once the rig has ended its 5 s run: with both given 5 s, a late
-  // tick under load stamped a STATE past 5 s of plant time, the controller
-  // stopped on it and the rig's last STATE went unanswered (999 of 1000).
-  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--summary", dir + "/mpc.json"},
-                          dir + "/mpc.err");
-  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
-  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--rate", "200",
-                           "--duration", "5", "--summary", dir + "/rig.json"},
-                          dir + "/rig.err");
+// `pneuma mpc --listen URL MPC_ARGS --summary dir/mpc.json` runs open-ended;
+// `pneuma rig --controller URL RIG_ARGS --summary dir/rig.json` runs to its
+// end, then the controller is stopped by SIGTERM (a clean shutdown). With
+// both given the same duration, a late tick under load stamped a STATE past
+// the end in plant time, the controller stopped on it and the rig's last
+// STATE went unanswered (999 of 1000). Both must exit 0; returns the
+// summaries (rig, mpc), null when a process did not run.
+std::pair<nlohmann::json, nlohmann::json> RunControllerAndRig(const std::string& dir, const std::string& url,
+                                                              std::vector<std::string> mpc_args,
+                                                              std::vector<std::string> rig_args) {
+  std::vector<std::string> mpc_cmd = {kPneuma, "mpc", "--listen", url, "--summary", dir + "/mpc.json"};
+  mpc_cmd.insert(mpc_cmd.end(), mpc_args.begin(), mpc_args.end());
+  const pid_t mpc = Spawn(mpc_cmd, dir + "/mpc.err");
+  if (!Listening(mpc, dir + "/mpc.err")) {
+    ADD_FAILURE() << "pneuma mpc did not bind its socket";
+    return {};
+  }
+  std::vector<std::string> rig_cmd = {kPneuma, "rig", "--controller", url, "--summary", dir + "/rig.json"};
+  rig_cmd.insert(rig_cmd.end(), rig_args.begin(), rig_args.end());
+  const pid_t rig = Spawn(rig_cmd, dir + "/rig.err");
   EXPECT_EQ(Wait(rig), 0);
   kill(mpc, SIGTERM);
   EXPECT_EQ(Wait(mpc), 0);
-  const auto r = ReadJson(dir + "/rig.json"), m = ReadJson(dir + "/mpc.json");
+  return {ReadJson(dir + "/rig.json"), ReadJson(dir + "/mpc.json")};
+}
+
+TEST(MpcUdp, TwoProcessesRealTime200HzEveryStateAnsweredInTime) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(0));
+  const auto [r, m] = RunControllerAndRig(dir, url, {"--problem", "chamber-sine"},
+                                          {"--n-act", "1", "--mode", "chamber", "--rate", "200", "--duration", "5"});
   ASSERT_TRUE(r.is_object() && m.is_object());
   std::printf("rig: %s\nmpc: %s\n", r.dump().c_str(), m.dump().c_str());
   const uint64_t ticks = r["ticks"];
@@ -121,17 +136,9 @@ TEST(MpcUdp, JointOverTheWireTracksTheAngle) {
   const std::string dir = TempDir();
   const std::string url = "udp://127.0.0.1:" + std::to_string(Port(5));
   const std::string problem = std::string(PNEUMA_SOURCE_DIR) + "/problems/files/joint-1dof-rig.yaml";
-  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", problem, "--iterations", "4", "--summary",
-                           dir + "/mpc.json", "--log", dir + "/mpc.jsonl"},
-                          dir + "/mpc.err");
-  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
-  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "2", "--mode", "hand", "--rate", "200",
-                           "--duration", "4", "--summary", dir + "/rig.json"},
-                          dir + "/rig.err");
-  EXPECT_EQ(Wait(rig), 0);
-  kill(mpc, SIGTERM);
-  EXPECT_EQ(Wait(mpc), 0);
-  const auto r = ReadJson(dir + "/rig.json"), m = ReadJson(dir + "/mpc.json");
+  const auto [r, m] =
+      RunControllerAndRig(dir, url, {"--problem", problem, "--iterations", "4", "--log", dir + "/mpc.jsonl"},
+                          {"--n-act", "2", "--mode", "hand", "--rate", "200", "--duration", "4"});
   ASSERT_TRUE(r.is_object() && m.is_object());
   const uint64_t ticks = r["ticks"];
   std::printf("joint over UDP: %llu ticks, %llu answered, %llu late, angle RMSE %.4f rad, max %.4f rad\n",
