@@ -8,6 +8,8 @@
 #include <deque>
 #include <stdexcept>
 
+#include "runners/mpc/tracking_error.h"
+
 namespace pneuma {
 
 LatencyModel LatencyModel::Parse(const std::string& text) {
@@ -51,8 +53,7 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
   std::vector<double> compute_ms;
   std::deque<PlantSample> history;  // samples not yet planned from (latency > 0)
   std::vector<double> u(n, c.u_safe()), u_prev(n, c.u_safe()), u_lo(n, 1e9), u_hi(n, -1e9);
-  double sq = 0, sq_th = 0;
-  long count = 0, count_th = 0;
+  TrackingError pressure, angle;  // over all actuators / joints, after settle_s
   int delay_ticks = 0;
   c.Reset();
   if (trace) {
@@ -92,12 +93,7 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
     if (r.flags & kReplySafe) ++m.safe_replies;
     for (int a = 0; a < n; ++a) {
       const double pdes = c.DesiredPressure(a, s.t);
-      const double err = (pdes - s.p[a]) * 1e-3;
-      if (s.t >= o.settle_s && std::isfinite(err)) {
-        sq += err * err;
-        ++count;
-        m.max_error_kPa = std::max(m.max_error_kPa, std::abs(err));
-      }
+      if (s.t >= o.settle_s) pressure.Add((pdes - s.p[a]) * 1e-3);
       if (k > 0) m.command_total_variation += std::abs(u[a] - u_prev[a]) / n;
       u_lo[a] = std::min(u_lo[a], u[a]);
       u_hi[a] = std::max(u_hi[a], u[a]);
@@ -110,19 +106,16 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
     for (int j = 0; j < c.n_joints(); ++j) {
       double th = 0, th_des = 0;
       c.Angle(j, s, th, th_des);
-      const double err = th_des - th;
-      if (s.t >= o.settle_s && std::isfinite(err)) {
-        sq_th += err * err;
-        ++count_th;
-        m.angle_max_error_rad = std::max(m.angle_max_error_rad, std::abs(err));
-      }
+      if (s.t >= o.settle_s) angle.Add(th_des - th);
     }
     if (trace) trace->t.push_back(s.t);
     u_prev = u;
     plant.Apply(u.data());
   }
-  m.rmse_kPa = count ? std::sqrt(sq / count) : 0;
-  m.angle_rmse_rad = count_th ? std::sqrt(sq_th / count_th) : 0;
+  m.rmse_kPa = pressure.Rmse();
+  m.max_error_kPa = pressure.max_abs;
+  m.angle_rmse_rad = angle.Rmse();
+  m.angle_max_error_rad = angle.max_abs;
   // Fraction of the valve's hardware range [-5, 5] V the commands spanned.
   for (int a = 0; a < n; ++a) m.valve_range_fraction += std::max(0.0, u_hi[a] - u_lo[a]) / 10.0 / n;
   m.compute_ms_p50 = Percentile(compute_ms, 0.5);

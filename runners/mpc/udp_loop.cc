@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include "hardware/udp.h"
 #include "hardware/wire_protocol.h"
 #include "runners/mpc/realtime_priority.h"
+#include "runners/mpc/tracking_error.h"
 
 namespace pneuma {
 namespace {
@@ -110,8 +112,8 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
     tick_th.reserve(capacity * nj);
     tick_thdes.reserve(capacity * nj);
   }
-  std::vector<double> sq(n, 0), max_err(n, 0), sq_th(nj, 0), max_err_th(nj, 0);
-  std::vector<long> err_count(n, 0), err_count_th(nj, 0);
+  std::vector<TrackingError> pressure_error(n), angle_error(nj);
+  std::array<double, kMaxActuators> pdes{}, th{}, th_des{};  // this tick's; joints <= actuators
   UdpLoopSummary summary;
   uint8_t in[kMaxDatagramSize], out[kMaxDatagramSize];
   double u[kMaxActuators];
@@ -204,27 +206,17 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       last_peer = action.to;
       have_peer = true;
       last_seq = cmd.header.seq;
-      if (action.state_advanced && sample.t >= o.settle_s) {
-        for (int a = 0; a < n; ++a) {
-          if ((sample.bad_mask >> a) & 1u) continue;
-          const double e = (c.DesiredPressure(a, sample.t) - sample.p[a]) * 1e-3;
-          if (!std::isfinite(e)) continue;
-          sq[a] += e * e;
-          ++err_count[a];
-          max_err[a] = std::max(max_err[a], std::abs(e));
-        }
-        for (int j = 0; j < nj; ++j) {
-          if ((sample.bad_mask >> (2 * j)) & 3u) continue;  // both muscles' volumes make the angle
-          double th = 0, th_des = 0;
-          c.Angle(j, sample, th, th_des);
-          const double e = th_des - th;
-          if (!std::isfinite(e)) continue;
-          sq_th[j] += e * e;
-          ++err_count_th[j];
-          max_err_th[j] = std::max(max_err_th[j], std::abs(e));
-        }
-      }
       if (action.state_advanced) {
+        // What each actuator and joint should be at, evaluated once per tick
+        // for the metrics and the log.
+        for (int a = 0; a < n; ++a) pdes[a] = c.DesiredPressure(a, sample.t);
+        for (int j = 0; j < nj; ++j) c.Angle(j, sample, th[j], th_des[j]);
+        if (sample.t >= o.settle_s) {
+          for (int a = 0; a < n; ++a)
+            if (!((sample.bad_mask >> a) & 1u)) pressure_error[a].Add((pdes[a] - sample.p[a]) * 1e-3);
+          for (int j = 0; j < nj; ++j)
+            if (!((sample.bad_mask >> (2 * j)) & 3u)) angle_error[j].Add(th_des[j] - th[j]);  // both muscles make the angle
+        }
         if (!o.log_path.empty() && ticks.size() < ticks.capacity()) {
           const PlannerStats ps = c.planner_stats();
           ticks.push_back({sample.seq, cmd.header.flags, static_cast<float>(sample.t), static_cast<float>(latency_us),
@@ -233,13 +225,11 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
           for (int a = 0; a < n; ++a) {
             tick_p.push_back(static_cast<float>(sample.p[a] * 1e-3));
             tick_u.push_back(static_cast<float>(u[a]));
-            tick_pdes.push_back(static_cast<float>(c.DesiredPressure(a, sample.t) * 1e-3));
+            tick_pdes.push_back(static_cast<float>(pdes[a] * 1e-3));
           }
           for (int j = 0; j < nj; ++j) {
-            double th = 0, th_des = 0;
-            c.Angle(j, sample, th, th_des);
-            tick_th.push_back(static_cast<float>(th));
-            tick_thdes.push_back(static_cast<float>(th_des));
+            tick_th.push_back(static_cast<float>(th[j]));
+            tick_thdes.push_back(static_cast<float>(th_des[j]));
           }
         }
       }
@@ -308,13 +298,13 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
   summary.lag_ms_p99 = Percentile(lag_ms, 0.99);
   summary.first_use_age_ms_p50 = Percentile(first_use_age_ms, 0.5);
   summary.first_use_age_ms_p99 = Percentile(first_use_age_ms, 0.99);
-  for (int a = 0; a < n; ++a) {
-    summary.rmse_kPa.push_back(err_count[a] ? std::sqrt(sq[a] / err_count[a]) : 0.0);
-    summary.max_error_kPa.push_back(max_err[a]);
+  for (const TrackingError& e : pressure_error) {
+    summary.rmse_kPa.push_back(e.Rmse());
+    summary.max_error_kPa.push_back(e.max_abs);
   }
-  for (int j = 0; j < nj; ++j) {
-    summary.angle_rmse_rad.push_back(err_count_th[j] ? std::sqrt(sq_th[j] / err_count_th[j]) : 0.0);
-    summary.angle_max_error_rad.push_back(max_err_th[j]);
+  for (const TrackingError& e : angle_error) {
+    summary.angle_rmse_rad.push_back(e.Rmse());
+    summary.angle_max_error_rad.push_back(e.max_abs);
   }
   if (!o.log_path.empty()) {
     std::ofstream log(o.log_path);
