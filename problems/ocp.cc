@@ -237,6 +237,7 @@ Problem StackBlocks(std::string name, std::vector<Problem> blocks) {
   p.dynamics = StackDynamics(std::move(dyn), L);
   p.cost = StackCosts(std::move(costs), L);
   p.blocks = std::move(blocks);
+  p.block_layout = L;
   p.Resample();
   return p;
 }

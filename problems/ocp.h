@@ -12,6 +12,7 @@
 #include "problems/dynamics.h"
 #include "problems/exogenous.h"
 #include "problems/reference.h"
+#include "problems/stacked.h"
 
 namespace pneuma {
 
@@ -52,6 +53,8 @@ struct Problem {
   /// Independent blocks this problem is the stack of (empty: not separable).
   /// Each block is a full problem over its own slice of x, u, exo and ref.
   std::vector<Problem> blocks;
+  /// Where each block sits in the stacked vectors (set with blocks by StackBlocks).
+  BlockLayout block_layout;
 
   int nx() const { return dynamics->nx(); }
   int nu() const { return dynamics->nu(); }

@@ -135,16 +135,9 @@ void Solver::Setup(const Problem& p, int max_horizon) {
   else result_.K.ResizeDense(setup_max_n_, setup_nu_, setup_nx_);
   block_solvers_.clear();
   block_warm_.clear();
-  block_x_offset_.clear();
-  block_u_offset_.clear();
   pool_.reset();
   if (p.separable() && settings_.block_mode == BlockMode::kBlocks) {
-    int xo = 0, uo = 0;
     for (const Problem& b : p.blocks) {
-      block_x_offset_.push_back(xo);
-      block_u_offset_.push_back(uo);
-      xo += b.nx();
-      uo += b.nu();
       block_solvers_.push_back(Clone());
       block_solvers_.back()->settings_.threads = 1;
       block_solvers_.back()->Setup(b, setup_max_n_);
@@ -224,7 +217,7 @@ void Solver::Finish(const Problem& p) {
 void Solver::SolveOneBlock(int b) {
   const Problem& p = *block_problem_;
   const Problem& block = p.blocks[b];
-  const int nx = block.nx(), nu = block.nu(), xo = block_x_offset_[b], uo = block_u_offset_[b];
+  const int nx = block.nx(), nu = block.nu(), xo = p.block_layout.x[b], uo = p.block_layout.u[b];
   // Slice the warm start (no allocation: sized at Setup).
   if (block_warm_start_) {
     Trajectory& w = block_warm_[b];

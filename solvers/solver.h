@@ -92,7 +92,6 @@ class Solver {
   // Block path.
   std::vector<std::unique_ptr<Solver>> block_solvers_;
   std::vector<Trajectory> block_warm_;
-  std::vector<int> block_x_offset_, block_u_offset_;  // each block's first state and command in the stack
   std::unique_ptr<BlockPool> pool_;
   const Problem* block_problem_ = nullptr;
   const Trajectory* block_warm_start_ = nullptr;
