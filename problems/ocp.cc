@@ -70,11 +70,8 @@ void Problem::MoveStart(double start, const ActuatorInputs* held, bool reuse) {
   }
   t0 = start;
   if (separable()) {
-    int eo = 0;
-    for (Problem& b : blocks) {
-      b.MoveStart(start, held ? held + eo : nullptr, reuse);
-      eo += b.n_exo();
-    }
+    for (size_t b = 0; b < blocks.size(); ++b)
+      blocks[b].MoveStart(start, held ? held + block_layout.exo[b] : nullptr, reuse);
     GatherBlockSamples();
     return;
   }
@@ -100,36 +97,26 @@ void Problem::SampleNodes(int first_ref, const ActuatorInputs* held) {
 // The stacked arrays keep the blocks' samples in node-major order.
 void Problem::GatherBlockSamples() {
   const int ne = n_exo(), nr = n_ref();
-  int eo = 0, ro = 0;
-  for (const Problem& b : blocks) {
-    const int bne = b.n_exo(), bnr = b.n_ref();
+  for (size_t bi = 0; bi < blocks.size(); ++bi) {
+    const Problem& b = blocks[bi];
+    const int bne = b.n_exo(), bnr = b.n_ref(), eo = block_layout.exo[bi], ro = block_layout.ref[bi];
     for (int k = 0; k <= N; ++k) {
       for (int a = 0; a < bne; ++a) exo[static_cast<size_t>(k) * ne + eo + a] = b.exo[static_cast<size_t>(k) * bne + a];
       for (int j = 0; j < bnr; ++j) ref[static_cast<size_t>(k) * nr + ro + j] = b.ref[static_cast<size_t>(k) * bnr + j];
     }
-    eo += bne;
-    ro += bnr;
   }
 }
 
 void Problem::SetInitialState(ConstVec x) {
   x0 = x;
-  int offset = 0;
-  for (Problem& b : blocks) {
-    b.SetInitialState(x.segment(offset, b.nx()));
-    offset += b.nx();
-  }
+  for (size_t b = 0; b < blocks.size(); ++b) blocks[b].SetInitialState(x.segment(block_layout.x[b], blocks[b].nx()));
 }
 
 void Problem::HoldInputs(const ActuatorInputs* inputs) {
   const int ne = n_exo();
   for (int k = 0; k <= N; ++k)
     for (int a = 0; a < ne; ++a) exo[static_cast<size_t>(k) * ne + a] = inputs[a];
-  int offset = 0;
-  for (Problem& b : blocks) {
-    b.HoldInputs(inputs + offset);
-    offset += b.n_exo();
-  }
+  for (size_t b = 0; b < blocks.size(); ++b) blocks[b].HoldInputs(inputs + block_layout.exo[b]);
 }
 
 std::string Problem::Explain() const {
