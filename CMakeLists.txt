@@ -20,10 +20,7 @@ include(GNUInstallDirs)
 # Installed libraries find each other (and the CLI finds them) without LD_LIBRARY_PATH.
 set(CMAKE_INSTALL_RPATH "$ORIGIN;$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
-# Warnings apply to our targets only (the helper below), never to dependencies.
-function(pneuma_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra)
-endfunction()
+include(PneumaLibrary)  # pneuma_library / pneuma_app_library, the include/pneuma root
 
 if(PNEUMA_SANITIZE)
   # UBSan's alignment and null checks instrument every reference bind and
@@ -44,6 +41,7 @@ if(PNEUMA_FUZZ)
   include(PneumaFuzz)  # clang check; libFuzzer coverage + ASan/UBSan on every Pneuma target
 endif()
 
+add_subdirectory(common)
 add_subdirectory(models)
 add_subdirectory(problems)
 add_subdirectory(solvers)

@@ -1,4 +1,4 @@
-#include "models/chamber.h"
+#include "pneuma/models/chamber.h"
 
 #include <cmath>
 #include <stdexcept>

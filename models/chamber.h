@@ -2,10 +2,10 @@
 // Thin-plate chamber pressure dynamics (spec pneumatics.md section 4).
 #include <string>
 
-#include "models/actuator_inputs.h"
-#include "models/gas.h"
-#include "models/thin_plate.h"
-#include "models/valve.h"
+#include "pneuma/models/actuator_inputs.h"
+#include "pneuma/models/gas.h"
+#include "pneuma/models/thin_plate.h"
+#include "pneuma/models/valve.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "models/cvodes_chamber.h"
+#include "pneuma/models/cvodes_chamber.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -14,7 +14,7 @@
 #include <sunmatrix/sunmatrix_sparse.h>
 
 #include "fmt/format.h"
-#include "models/autodiff.h"
+#include "pneuma/models/autodiff.h"
 
 namespace pneuma {
 

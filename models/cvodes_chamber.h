@@ -8,8 +8,8 @@
 // (block-diagonal) Jacobian.
 #include <memory>
 
-#include "models/actuator_inputs.h"
-#include "models/chamber.h"
+#include "pneuma/models/actuator_inputs.h"
+#include "pneuma/models/chamber.h"
 
 namespace pneuma {
 

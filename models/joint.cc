@@ -1,4 +1,4 @@
-#include "models/joint.h"
+#include "pneuma/models/joint.h"
 
 #include <cmath>
 

@@ -3,7 +3,7 @@
 // pressures by the parametric model in continuous form.
 #include <string>
 
-#include "models/parametric.h"
+#include "pneuma/models/parametric.h"
 
 namespace pneuma {
 

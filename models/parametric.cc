@@ -1,4 +1,4 @@
-#include "models/parametric.h"
+#include "pneuma/models/parametric.h"
 
 #include <cmath>
 

@@ -5,8 +5,8 @@
 // p_c and p_r share it: the planning problems use MPa. Volumes enter in cm^3.
 #include <string>
 
-#include "models/actuator_inputs.h"
-#include "models/autodiff.h"
+#include "pneuma/models/actuator_inputs.h"
+#include "pneuma/models/autodiff.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "models/thin_plate.h"
+#include "pneuma/models/thin_plate.h"
 
 #include <cmath>
 #include <stdexcept>

@@ -1,8 +1,8 @@
 #pragma once
 // Thin-plate orifice mass flow per unit area (spec pneumatics.md section 2),
 // with the regularized subsonic band that bounds the slope at equal pressure.
-#include "models/autodiff.h"
-#include "models/gas.h"
+#include "pneuma/models/autodiff.h"
+#include "pneuma/models/gas.h"
 
 namespace pneuma {
 

@@ -2,7 +2,7 @@
 // Port areas of the proportional 5/3 spool valve (spec pneumatics.md section 3).
 #include <string>
 
-#include "models/autodiff.h"
+#include "pneuma/models/autodiff.h"
 
 namespace pneuma {
 

@@ -1,10 +1,10 @@
-#include "problems/build_problem.h"
+#include "pneuma/problems/build_problem.h"
 
 #include <fmt/format.h>
 
 #include <stdexcept>
 
-#include "problems/path_constraints.h"
+#include "pneuma/problems/path_constraints.h"
 
 namespace pneuma {
 namespace {

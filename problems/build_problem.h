@@ -1,7 +1,7 @@
 #pragma once
 // ProblemConfig -> Problem: the one place that maps configuration onto models.
-#include "problems/ocp.h"
-#include "problems/problem_config.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/problems/problem_config.h"
 
 namespace pneuma {
 

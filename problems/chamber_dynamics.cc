@@ -1,10 +1,10 @@
-#include "problems/chamber_dynamics.h"
+#include "pneuma/problems/chamber_dynamics.h"
 
 #include <stdexcept>
 
-#include "models/autodiff.h"
-#include "models/cvodes_chamber.h"
-#include "models/tangent.h"
+#include "pneuma/models/autodiff.h"
+#include "pneuma/models/cvodes_chamber.h"
+#include "pneuma/models/tangent.h"
 
 namespace pneuma {
 namespace {

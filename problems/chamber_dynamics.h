@@ -3,10 +3,10 @@
 // discrete map F over x = [p (MPa), w (V)] (valve memory w_{k+1} = u_k).
 #include <memory>
 
-#include "models/chamber.h"
-#include "models/joint.h"
-#include "models/parametric.h"
-#include "problems/dynamics.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/models/joint.h"
+#include "pneuma/models/parametric.h"
+#include "pneuma/problems/dynamics.h"
 
 namespace pneuma {
 

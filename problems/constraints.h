@@ -3,7 +3,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "problems/dynamics.h"
+#include "pneuma/problems/dynamics.h"
 
 namespace pneuma {
 

@@ -2,7 +2,7 @@
 // Stage and terminal costs with gradients and Hessians.
 #include <Eigen/Core>
 
-#include "problems/dynamics.h"
+#include "pneuma/problems/dynamics.h"
 
 namespace pneuma {
 

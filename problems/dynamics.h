@@ -4,7 +4,7 @@
 #include <Eigen/Core>
 #include <memory>
 
-#include "models/actuator_inputs.h"
+#include "pneuma/models/actuator_inputs.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "problems/exogenous.h"
+#include "pneuma/problems/exogenous.h"
 
 #include <cmath>
 #include <stdexcept>

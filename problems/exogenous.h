@@ -3,7 +3,7 @@
 #include <memory>
 #include <vector>
 
-#include "models/actuator_inputs.h"
+#include "pneuma/models/actuator_inputs.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "problems/ocp.h"
+#include "pneuma/problems/ocp.h"
 
 #include <fmt/format.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "problems/stacked.h"
+#include "pneuma/problems/stacked.h"
 
 namespace pneuma {
 

@@ -7,12 +7,12 @@
 #include <string>
 #include <vector>
 
-#include "problems/constraints.h"
-#include "problems/cost.h"
-#include "problems/dynamics.h"
-#include "problems/exogenous.h"
-#include "problems/reference.h"
-#include "problems/stacked.h"
+#include "pneuma/problems/constraints.h"
+#include "pneuma/problems/cost.h"
+#include "pneuma/problems/dynamics.h"
+#include "pneuma/problems/exogenous.h"
+#include "pneuma/problems/reference.h"
+#include "pneuma/problems/stacked.h"
 
 namespace pneuma {
 

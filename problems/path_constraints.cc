@@ -1,4 +1,4 @@
-#include "problems/path_constraints.h"
+#include "pneuma/problems/path_constraints.h"
 
 #include <fmt/format.h>
 

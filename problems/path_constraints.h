@@ -3,7 +3,7 @@
 #include <memory>
 #include <vector>
 
-#include "problems/constraints.h"
+#include "pneuma/problems/constraints.h"
 
 namespace pneuma {
 

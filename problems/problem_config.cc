@@ -1,4 +1,4 @@
-#include "problems/problem_config.h"
+#include "pneuma/problems/problem_config.h"
 
 #include <fmt/format.h>
 

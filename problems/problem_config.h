@@ -6,11 +6,11 @@
 #include <string>
 #include <vector>
 
-#include "models/chamber.h"
-#include "models/joint.h"
-#include "models/parametric.h"
-#include "problems/chamber_dynamics.h"
-#include "problems/tracking_cost.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/models/joint.h"
+#include "pneuma/models/parametric.h"
+#include "pneuma/problems/chamber_dynamics.h"
+#include "pneuma/problems/tracking_cost.h"
 
 namespace pneuma {
 

@@ -102,7 +102,7 @@
 // - After mapping, ProblemConfig::Explain() checks the cross-field rules
 //   (pc > pr, u_min < u_max, the parametric rate stays > 0 over the bounds...).
 // ---------------------------------------------------------------------------
-#include "problems/problem_file.h"
+#include "pneuma/problems/problem_file.h"
 
 #include <fmt/format.h>
 #include <yaml-cpp/eventhandler.h>
@@ -123,7 +123,7 @@
 #include <utility>
 #include <vector>
 
-#include "problems/registry.h"
+#include "pneuma/problems/registry.h"
 
 namespace pneuma {
 namespace {

@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "problems/problem_config.h"
+#include "pneuma/problems/problem_config.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "problems/reference.h"
+#include "pneuma/problems/reference.h"
 
 #include <algorithm>
 #include <array>

@@ -1,4 +1,4 @@
-#include "problems/registry.h"
+#include "pneuma/problems/registry.h"
 
 #include <fmt/format.h>
 

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "problems/problem_config.h"
+#include "pneuma/problems/problem_config.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "problems/stacked.h"
+#include "pneuma/problems/stacked.h"
 
 #include <fmt/format.h>
 

@@ -4,9 +4,9 @@
 #include <memory>
 #include <vector>
 
-#include "problems/constraints.h"
-#include "problems/cost.h"
-#include "problems/dynamics.h"
+#include "pneuma/problems/constraints.h"
+#include "pneuma/problems/cost.h"
+#include "pneuma/problems/dynamics.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "problems/tracking_cost.h"
+#include "pneuma/problems/tracking_cost.h"
 
 #include <cmath>
 

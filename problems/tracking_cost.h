@@ -2,7 +2,7 @@
 // The tracking costs of spec problems.md section 2. Pressures in MPa, commands in V.
 #include <memory>
 
-#include "problems/cost.h"
+#include "pneuma/problems/cost.h"
 
 namespace pneuma {
 

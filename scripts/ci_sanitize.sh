@@ -100,7 +100,8 @@ asan_test() {
 # sanitizer, not the code (922/990 commands in time when tried); the same
 # controller threads run in-process in MpcPlannerThread/MpcWire, and MpcUdp
 # itself runs in the ASan stage.
-tsan_targets=(test_runners test_solvers test_hardware)
+tsan_targets=(test_runners_control test_runners_loops test_runners_studies test_solvers
+              test_hardware_protocol test_hardware_sim test_hardware_rig test_hardware_relay)
 tsan_regex='^(MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
 tsan_build() {
   cmake -S . -B build-tsan "${common[@]}" -DPNEUMA_TSAN=ON >/dev/null || return 1

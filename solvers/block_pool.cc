@@ -1,4 +1,4 @@
-#include "solvers/block_pool.h"
+#include "pneuma/solvers/block_pool.h"
 
 namespace pneuma {
 

@@ -1,8 +1,8 @@
-#include "solvers/gains.h"
+#include "pneuma/solvers/gains.h"
 
 #include <algorithm>
 
-#include "problems/ocp.h"
+#include "pneuma/problems/ocp.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "solvers/policy.h"
+#include "pneuma/solvers/policy.h"
 
 #include <algorithm>
 #include <cmath>

@@ -4,8 +4,8 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "problems/ocp.h"
-#include "solvers/result.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/solvers/result.h"
 
 namespace pneuma {
 

@@ -1,12 +1,12 @@
-#include "solvers/registry.h"
+#include "pneuma/solvers/registry.h"
 
 #include <fmt/format.h>
 
 #include <stdexcept>
 
-#include "solvers/alddp/alddp.h"
-#include "solvers/ddp/ddp_solver.h"
-#include "solvers/ipopt/ipopt_solvers.h"
+#include "pneuma/solvers/alddp/alddp.h"
+#include "pneuma/solvers/ddp/ddp_solver.h"
+#include "pneuma/solvers/ipopt/ipopt_solvers.h"
 
 namespace pneuma {
 

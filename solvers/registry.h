@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "solvers/solver.h"
+#include "pneuma/solvers/solver.h"
 
 namespace pneuma {
 

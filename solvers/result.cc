@@ -1,4 +1,4 @@
-#include "solvers/result.h"
+#include "pneuma/solvers/result.h"
 
 namespace pneuma {
 

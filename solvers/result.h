@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/ocp.h"
-#include "solvers/gains.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/solvers/gains.h"
 
 namespace pneuma {
 

@@ -1,4 +1,4 @@
-#include "solvers/solver.h"
+#include "pneuma/solvers/solver.h"
 
 #include <fmt/format.h>
 
@@ -8,7 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "solvers/block_pool.h"
+#include "pneuma/solvers/block_pool.h"
 
 namespace pneuma {
 namespace {

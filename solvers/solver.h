@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/ocp.h"
-#include "solvers/result.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/solvers/result.h"
 
 namespace pneuma {
 

@@ -7,22 +7,40 @@ function(pneuma_test_folder folder)
   if(NOT srcs)
     return()
   endif()
-  set(target test_${folder})
+  string(REPLACE "/" "_" name ${folder})
+  set(target test_${name})
   add_executable(${target} ${srcs})
   target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main fmt::fmt)
+  # "tests/support/..." and the folders' shared test headers.
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${target} PRIVATE PNEUMA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               PNEUMA_BINARY_DIR="${PROJECT_BINARY_DIR}")
   pneuma_warnings(${target})
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+  # Labels: the top folder (models, hardware, runners, ...) and the library's own (protocol, sim, ...).
+  string(REPLACE "/" ";" labels ${folder})
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endfunction()
 
+# Tests mirror the libraries: each folder links the library it tests.
+pneuma_test_folder(common pneuma_common)
 pneuma_test_folder(models pneuma_models)
 pneuma_test_folder(problems pneuma_problems)
-pneuma_test_folder(hardware pneuma_hardware)
 pneuma_test_folder(solvers pneuma_solvers)
-pneuma_test_folder(runners pneuma_runners)
+pneuma_test_folder(hardware/protocol pneuma_protocol)
+pneuma_test_folder(hardware/sim pneuma_sim)
+pneuma_test_folder(hardware/rig pneuma_rig_app)
+pneuma_test_folder(hardware/relay pneuma_relay pneuma_sim)
+pneuma_test_folder(runners/control pneuma_control)
+pneuma_test_folder(runners/sysid pneuma_sysid pneuma_loops pneuma_rig_app)
+pneuma_test_folder(runners/studies pneuma_studies)
+pneuma_test_folder(runners/loops pneuma_loops pneuma_rig_app)
 # tests/fuzz/corpus through the fuzz targets (pneuma_fuzz_targets: tests/fuzz/CMakeLists.txt).
 pneuma_test_folder(fuzz pneuma_fuzz_targets)
+
+# pneuma_protocol builds and links without models or SUNDIALS.
+add_test(NAME hardware.protocol_deps
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardware/protocol_deps_test.sh $<TARGET_FILE:pneuma_protocol>)
+set_tests_properties(hardware.protocol_deps PROPERTIES LABELS "hardware;protocol" TIMEOUT 60)
 
 # find_package(pneuma) works for a downstream project.
 add_test(NAME install.consumer

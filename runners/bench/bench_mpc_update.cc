@@ -9,12 +9,12 @@
 #include <memory>
 #include <ostream>
 
-#include "problems/registry.h"
-#include "runners/bench/bench_suite.h"
-#include "runners/bench/bench_timing.h"
-#include "runners/mpc/mpc_controller.h"
-#include "runners/mpc/plant.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/bench/bench_suite.h"
+#include "pneuma/runners/bench/bench_timing.h"
+#include "pneuma/runners/control/mpc_controller.h"
+#include "pneuma/runners/control/plant.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma::bench {
 namespace {

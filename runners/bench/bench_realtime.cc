@@ -18,7 +18,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "runners/bench/bench_suite.h"
+#include "pneuma/runners/bench/bench_suite.h"
 
 extern char** environ;
 

@@ -7,10 +7,10 @@
 #include <cmath>
 #include <ostream>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "runners/bench/bench_suite.h"
-#include "runners/bench/bench_timing.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/bench/bench_suite.h"
+#include "pneuma/runners/bench/bench_timing.h"
 
 namespace pneuma::bench {
 namespace {

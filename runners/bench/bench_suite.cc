@@ -1,4 +1,4 @@
-#include "runners/bench/bench_suite.h"
+#include "pneuma/runners/bench/bench_suite.h"
 
 #include <fmt/format.h>
 
@@ -6,8 +6,8 @@
 #include <regex>
 #include <stdexcept>
 
-#include "runners/bench/bench_timing.h"
-#include "runners/machine_info.h"
+#include "pneuma/runners/bench/bench_timing.h"
+#include "pneuma/runners/studies/machine_info.h"
 
 namespace pneuma::bench {
 

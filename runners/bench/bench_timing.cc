@@ -1,4 +1,4 @@
-#include "runners/bench/bench_timing.h"
+#include "pneuma/runners/bench/bench_timing.h"
 
 #include <algorithm>
 #include <chrono>

@@ -7,11 +7,11 @@
 #include <cmath>
 #include <ostream>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "runners/bench/bench_suite.h"
-#include "runners/bench/bench_timing.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/bench/bench_suite.h"
+#include "pneuma/runners/bench/bench_timing.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma::bench {
 namespace {

@@ -6,9 +6,9 @@
 #include <fstream>
 #include <iostream>
 
-#include "runners/bench/bench_suite.h"
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
+#include "pneuma/runners/bench/bench_suite.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
 
 namespace pneuma::cli {
 namespace {

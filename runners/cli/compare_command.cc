@@ -6,13 +6,13 @@
 #include <fstream>
 #include <sstream>
 
-#include "problems/registry.h"
-#include "runners/cli/commands.h"
-#include "runners/compare.h"
-#include "runners/output_guard.h"
-#include "runners/report_runner.h"
-#include "runners/result_reader.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/runners/studies/compare.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/studies/report_runner.h"
+#include "pneuma/runners/studies/result_reader.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma::cli {
 namespace {

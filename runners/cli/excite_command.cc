@@ -7,9 +7,9 @@
 #include <iostream>
 #include <memory>
 
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
-#include "runners/sysid/excite.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/loops/excite.h"
 
 namespace pneuma::cli {
 

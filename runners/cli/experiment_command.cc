@@ -5,9 +5,9 @@
 #include <climits>
 #include <filesystem>
 
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
-#include "runners/mpc/experiments.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/loops/experiments.h"
 
 namespace pneuma::cli {
 

@@ -1,9 +1,9 @@
 // `pneuma problems` and `pneuma solvers`: what ships, one line each.
 #include <fmt/core.h>
 
-#include "problems/registry.h"
-#include "runners/cli/commands.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma::cli {
 

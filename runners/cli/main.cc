@@ -4,7 +4,7 @@
 
 #include <exception>
 
-#include "runners/cli/commands.h"
+#include "pneuma/runners/cli/commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Pneuma: trajectory optimization and MPC for pneumatic actuators"};

@@ -5,11 +5,11 @@
 #include <map>
 #include <set>
 
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
-#include "runners/report_runner.h"
-#include "runners/result_io.h"
-#include "runners/result_reader.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/studies/report_runner.h"
+#include "pneuma/runners/studies/result_io.h"
+#include "pneuma/runners/studies/result_reader.h"
 
 namespace pneuma::cli {
 namespace {

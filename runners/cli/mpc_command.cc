@@ -12,15 +12,15 @@
 #include <iostream>
 #include <thread>
 
-#include "hardware/udp.h"
-#include "problems/problem_file.h"
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
-#include "runners/mpc/mpc_controller.h"
-#include "runners/mpc/pidf_controller.h"
-#include "runners/mpc/planner_faults.h"
-#include "runners/mpc/udp_loop.h"
-#include "solvers/registry.h"
+#include "pneuma/hardware/protocol/udp.h"
+#include "pneuma/problems/problem_file.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/control/mpc_controller.h"
+#include "pneuma/runners/control/pidf_controller.h"
+#include "pneuma/runners/control/planner_faults.h"
+#include "pneuma/runners/loops/udp_loop.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma::cli {
 namespace {

@@ -10,9 +10,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "hardware/fault_relay.h"
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
+#include "pneuma/hardware/relay/fault_relay.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
 
 namespace pneuma::cli {
 

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "hardware/rig_config.h"
-#include "hardware/rig_process.h"
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
+#include "pneuma/hardware/sim/rig_config.h"
+#include "pneuma/hardware/rig/rig_process.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
 
 namespace pneuma::cli {
 namespace {

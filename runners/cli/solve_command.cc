@@ -3,11 +3,11 @@
 
 #include <iostream>
 
-#include "problems/build_problem.h"
-#include "problems/problem_file.h"
-#include "runners/cli/commands.h"
-#include "runners/result_io.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/problem_file.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/runners/studies/result_io.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma::cli {
 namespace {

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
-#include "runners/report_runner.h"
-#include "runners/sweep.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/studies/report_runner.h"
+#include "pneuma/runners/studies/sweep.h"
 
 namespace pneuma::cli {
 namespace {

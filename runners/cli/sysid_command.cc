@@ -7,9 +7,9 @@
 #include <iostream>
 #include <memory>
 
-#include "runners/cli/commands.h"
-#include "runners/output_guard.h"
-#include "runners/sysid/sysid_run.h"
+#include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_guard.h"
+#include "pneuma/runners/sysid/sysid_run.h"
 
 namespace pneuma::cli {
 

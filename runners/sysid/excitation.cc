@@ -1,4 +1,4 @@
-#include "runners/sysid/excitation.h"
+#include "pneuma/runners/sysid/excitation.h"
 
 #include <fmt/format.h>
 

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "runners/sysid/log_csv.h"
+#include "pneuma/runners/sysid/log_csv.h"
 
 namespace pneuma::sysid {
 

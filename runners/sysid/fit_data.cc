@@ -1,4 +1,4 @@
-#include "runners/sysid/fit_data.h"
+#include "pneuma/runners/sysid/fit_data.h"
 
 #include <fmt/format.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "runners/sysid/validation.h"
+#include "pneuma/runners/sysid/validation.h"
 
 namespace pneuma::sysid {
 

@@ -9,8 +9,8 @@
 
 #include <Eigen/Core>
 
-#include "runners/sysid/excitation.h"
-#include "runners/sysid/log_csv.h"
+#include "pneuma/runners/sysid/excitation.h"
+#include "pneuma/runners/sysid/log_csv.h"
 
 namespace pneuma::sysid {
 

@@ -1,4 +1,4 @@
-#include "runners/sysid/fit_parametric.h"
+#include "pneuma/runners/sysid/fit_parametric.h"
 
 #include <fmt/format.h>
 
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "models/autodiff.h"
+#include "pneuma/models/autodiff.h"
 
 namespace pneuma::sysid {
 namespace {

@@ -18,10 +18,10 @@
 #include <string>
 #include <vector>
 
-#include "models/parametric.h"
-#include "runners/sysid/fit_data.h"
-#include "runners/sysid/least_squares.h"
-#include "runners/sysid/validation.h"
+#include "pneuma/models/parametric.h"
+#include "pneuma/runners/sysid/fit_data.h"
+#include "pneuma/runners/sysid/least_squares.h"
+#include "pneuma/runners/sysid/validation.h"
 
 namespace pneuma::sysid {
 

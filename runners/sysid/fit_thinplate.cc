@@ -1,4 +1,4 @@
-#include "runners/sysid/fit_thinplate.h"
+#include "pneuma/runners/sysid/fit_thinplate.h"
 
 #include <fmt/format.h>
 
@@ -9,8 +9,8 @@
 #include <memory>
 #include <stdexcept>
 
-#include "models/autodiff.h"
-#include "models/thin_plate.h"
+#include "pneuma/models/autodiff.h"
+#include "pneuma/models/thin_plate.h"
 
 namespace pneuma::sysid {
 namespace {

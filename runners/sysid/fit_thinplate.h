@@ -24,10 +24,10 @@
 #include <string>
 #include <vector>
 
-#include "models/chamber.h"
-#include "runners/sysid/fit_data.h"
-#include "runners/sysid/least_squares.h"
-#include "runners/sysid/validation.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/runners/sysid/fit_data.h"
+#include "pneuma/runners/sysid/least_squares.h"
+#include "pneuma/runners/sysid/validation.h"
 
 namespace pneuma::sysid {
 

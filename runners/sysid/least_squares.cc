@@ -1,4 +1,4 @@
-#include "runners/sysid/least_squares.h"
+#include "pneuma/runners/sysid/least_squares.h"
 
 #include <fmt/format.h>
 
@@ -16,7 +16,7 @@
 #include <coin/IpTNLP.hpp>
 #pragma GCC diagnostic pop
 
-#include "solvers/ipopt/status_map.h"
+#include "pneuma/solvers/ipopt/status_map.h"
 
 namespace pneuma::sysid {
 namespace {

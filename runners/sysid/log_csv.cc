@@ -1,4 +1,4 @@
-#include "runners/sysid/log_csv.h"
+#include "pneuma/runners/sysid/log_csv.h"
 
 #include <fmt/format.h>
 

@@ -1,4 +1,4 @@
-#include "runners/sysid/params_output.h"
+#include "pneuma/runners/sysid/params_output.h"
 
 #include <fmt/format.h>
 

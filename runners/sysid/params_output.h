@@ -20,9 +20,9 @@
 #include <string>
 #include <vector>
 
-#include "models/chamber.h"
-#include "models/parametric.h"
-#include "runners/sysid/fit_data.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/models/parametric.h"
+#include "pneuma/runners/sysid/fit_data.h"
 
 namespace pneuma::sysid {
 

@@ -1,4 +1,4 @@
-#include "runners/sysid/plant_sim.h"
+#include "pneuma/runners/sysid/plant_sim.h"
 
 #include <cmath>
 #include <random>

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "models/chamber.h"
-#include "runners/sysid/log_csv.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/runners/sysid/log_csv.h"
 
 namespace pneuma::sysid {
 

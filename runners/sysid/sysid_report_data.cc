@@ -19,9 +19,9 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "models/chamber.h"
-#include "runners/sysid/params_output.h"
-#include "runners/sysid/sysid_run.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/runners/sysid/params_output.h"
+#include "pneuma/runners/sysid/sysid_run.h"
 
 #ifndef PNEUMA_SOURCE_DIR
 #define PNEUMA_SOURCE_DIR "."

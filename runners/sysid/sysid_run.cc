@@ -1,4 +1,4 @@
-#include "runners/sysid/sysid_run.h"
+#include "pneuma/runners/sysid/sysid_run.h"
 
 #include <fmt/format.h>
 
@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "runners/sysid/params_output.h"
+#include "pneuma/runners/sysid/params_output.h"
 
 namespace pneuma::sysid {
 namespace {

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include "runners/sysid/fit_data.h"
-#include "runners/sysid/fit_parametric.h"
-#include "runners/sysid/fit_thinplate.h"
-#include "runners/sysid/validation.h"
+#include "pneuma/runners/sysid/fit_data.h"
+#include "pneuma/runners/sysid/fit_parametric.h"
+#include "pneuma/runners/sysid/fit_thinplate.h"
+#include "pneuma/runners/sysid/validation.h"
 
 namespace pneuma::sysid {
 

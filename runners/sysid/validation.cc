@@ -1,4 +1,4 @@
-#include "runners/sysid/validation.h"
+#include "pneuma/runners/sysid/validation.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

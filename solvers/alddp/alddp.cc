@@ -1,4 +1,4 @@
-#include "solvers/alddp/alddp.h"
+#include "pneuma/solvers/alddp/alddp.h"
 
 #include <fmt/format.h>
 

@@ -1,9 +1,9 @@
 #pragma once
 // Constrained DDP by augmented Lagrangian (ALTRO style): multipliers and the
 // penalty schedule in an outer loop, box-DDP inside for the control bounds.
-#include "solvers/ddp/augmented_lagrangian.h"
-#include "solvers/ddp/ddp_core.h"
-#include "solvers/solver.h"
+#include "pneuma/solvers/ddp/augmented_lagrangian.h"
+#include "pneuma/solvers/ddp/ddp_core.h"
+#include "pneuma/solvers/solver.h"
 
 namespace pneuma {
 

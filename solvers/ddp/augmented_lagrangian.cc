@@ -1,4 +1,4 @@
-#include "solvers/ddp/augmented_lagrangian.h"
+#include "pneuma/solvers/ddp/augmented_lagrangian.h"
 
 #include <algorithm>
 

@@ -7,7 +7,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "problems/ocp.h"
+#include "pneuma/problems/ocp.h"
 
 namespace pneuma {
 

@@ -1,6 +1,6 @@
-#include "solvers/ddp/ddp_core.h"
+#include "pneuma/solvers/ddp/ddp_core.h"
 
-#include "solvers/ddp/ddp_kernel.h"
+#include "pneuma/solvers/ddp/ddp_kernel.h"
 
 namespace pneuma {
 

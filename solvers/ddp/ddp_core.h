@@ -13,10 +13,10 @@
 // everything else.
 #include <memory>
 
-#include "problems/ocp.h"
-#include "solvers/ddp/augmented_lagrangian.h"
-#include "solvers/result.h"
-#include "solvers/solver.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/solvers/ddp/augmented_lagrangian.h"
+#include "pneuma/solvers/result.h"
+#include "pneuma/solvers/solver.h"
 
 namespace pneuma {
 

@@ -13,8 +13,8 @@
 #include <limits>
 #include <vector>
 
-#include "solvers/ddp/box_qp.h"
-#include "solvers/ddp/ddp_core.h"
+#include "pneuma/solvers/ddp/box_qp.h"
+#include "pneuma/solvers/ddp/ddp_core.h"
 
 namespace pneuma {
 

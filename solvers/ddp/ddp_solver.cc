@@ -1,4 +1,4 @@
-#include "solvers/ddp/ddp_solver.h"
+#include "pneuma/solvers/ddp/ddp_solver.h"
 
 #include <fmt/format.h>
 

@@ -3,8 +3,8 @@
 // the control bounds (see ddp_core.h).
 #include <memory>
 
-#include "solvers/ddp/ddp_core.h"
-#include "solvers/solver.h"
+#include "pneuma/solvers/ddp/ddp_core.h"
+#include "pneuma/solvers/solver.h"
 
 namespace pneuma {
 

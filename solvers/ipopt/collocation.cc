@@ -1,4 +1,4 @@
-#include "solvers/ipopt/collocation.h"
+#include "pneuma/solvers/ipopt/collocation.h"
 
 #include <fmt/format.h>
 

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "solvers/ipopt/ipopt_backend.h"
-#include "solvers/ipopt/transcription.h"
+#include "pneuma/solvers/ipopt/ipopt_backend.h"
+#include "pneuma/solvers/ipopt/transcription.h"
 
 namespace pneuma::ipopt {
 

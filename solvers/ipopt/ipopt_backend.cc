@@ -1,4 +1,4 @@
-#include "solvers/ipopt/ipopt_backend.h"
+#include "pneuma/solvers/ipopt/ipopt_backend.h"
 
 #include <fmt/format.h>
 
@@ -8,10 +8,10 @@
 #include <mutex>
 #include <stdexcept>
 
-#include "solvers/ipopt/ipopt_headers.h"
-#include "solvers/ipopt/status_map.h"
-#include "solvers/ipopt/tnlp_adapter.h"
-#include "solvers/ipopt/transcription.h"
+#include "pneuma/solvers/ipopt/ipopt_headers.h"
+#include "pneuma/solvers/ipopt/status_map.h"
+#include "pneuma/solvers/ipopt/tnlp_adapter.h"
+#include "pneuma/solvers/ipopt/transcription.h"
 
 namespace pneuma::ipopt {
 

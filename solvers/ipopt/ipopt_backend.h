@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "solvers/solver.h"
+#include "pneuma/solvers/solver.h"
 
 namespace pneuma::ipopt {
 

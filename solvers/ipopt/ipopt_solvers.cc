@@ -1,8 +1,8 @@
 // The factories of the registry's Ipopt entries.
-#include "solvers/ipopt/ipopt_solvers.h"
+#include "pneuma/solvers/ipopt/ipopt_solvers.h"
 
-#include "solvers/ipopt/collocation.h"
-#include "solvers/ipopt/multiple_shooting.h"
+#include "pneuma/solvers/ipopt/collocation.h"
+#include "pneuma/solvers/ipopt/multiple_shooting.h"
 
 namespace pneuma {
 

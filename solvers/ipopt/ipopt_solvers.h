@@ -2,7 +2,7 @@
 // Factories of the Ipopt backends. Only solvers/ipopt/ includes Ipopt headers.
 #include <memory>
 
-#include "solvers/solver.h"
+#include "pneuma/solvers/solver.h"
 
 namespace pneuma {
 

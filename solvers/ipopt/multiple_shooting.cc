@@ -1,4 +1,4 @@
-#include "solvers/ipopt/multiple_shooting.h"
+#include "pneuma/solvers/ipopt/multiple_shooting.h"
 
 #include <fmt/format.h>
 

@@ -8,8 +8,8 @@
 // over the blocks of a separable (stacked) problem.
 #include <memory>
 
-#include "solvers/ipopt/ipopt_backend.h"
-#include "solvers/ipopt/transcription.h"
+#include "pneuma/solvers/ipopt/ipopt_backend.h"
+#include "pneuma/solvers/ipopt/transcription.h"
 
 namespace pneuma::ipopt {
 

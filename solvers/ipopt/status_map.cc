@@ -1,6 +1,6 @@
-#include "solvers/ipopt/status_map.h"
+#include "pneuma/solvers/ipopt/status_map.h"
 
-#include "solvers/ipopt/ipopt_headers.h"
+#include "pneuma/solvers/ipopt/ipopt_headers.h"
 
 namespace pneuma::ipopt {
 

@@ -1,6 +1,6 @@
 #pragma once
 // Ipopt's ApplicationReturnStatus -> SolveStatus, in one table.
-#include "solvers/result.h"
+#include "pneuma/solvers/result.h"
 
 namespace pneuma::ipopt {
 

@@ -1,4 +1,4 @@
-#include "solvers/ipopt/tnlp_adapter.h"
+#include "pneuma/solvers/ipopt/tnlp_adapter.h"
 
 #include <algorithm>
 #include <chrono>

@@ -6,10 +6,10 @@
 // Internal to solvers/ipopt/.
 #include <vector>
 
-#include "solvers/ipopt/ipopt_headers.h"
-#include "solvers/ipopt/status_map.h"
-#include "solvers/ipopt/transcription.h"
-#include "solvers/result.h"
+#include "pneuma/solvers/ipopt/ipopt_headers.h"
+#include "pneuma/solvers/ipopt/status_map.h"
+#include "pneuma/solvers/ipopt/transcription.h"
+#include "pneuma/solvers/result.h"
 
 namespace pneuma::ipopt {
 

@@ -1,4 +1,4 @@
-#include "solvers/ipopt/transcription.h"
+#include "pneuma/solvers/ipopt/transcription.h"
 
 #include <algorithm>
 #include <cmath>

@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/ocp.h"
-#include "solvers/ipopt/triplet_sink.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/solvers/ipopt/triplet_sink.h"
 
 namespace pneuma::ipopt {
 

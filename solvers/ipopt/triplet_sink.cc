@@ -1,4 +1,4 @@
-#include "solvers/ipopt/triplet_sink.h"
+#include "pneuma/solvers/ipopt/triplet_sink.h"
 
 #include <algorithm>
 

@@ -7,12 +7,12 @@
 #include <array>
 #include <functional>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "runners/mpc/mpc_controller.h"
-#include "runners/mpc/plant.h"
-#include "solvers/block_pool.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/control/mpc_controller.h"
+#include "pneuma/runners/control/plant.h"
+#include "pneuma/solvers/block_pool.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma {
 namespace {

@@ -3,8 +3,8 @@
 //   build/tests/bench/bench_models
 #include <benchmark/benchmark.h>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
 
 namespace pneuma {
 namespace {

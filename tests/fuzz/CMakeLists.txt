@@ -7,22 +7,20 @@
 # PNEUMA_FUZZ=ON (clang, cmake/PneumaFuzz.cmake) each body also becomes a
 # libFuzzer executable fuzz_<name> in the build directory.
 #
-# The parsers are compiled in from their folders instead of linking
-# pneuma_hardware / pneuma_runners: those pull in the simulated rig, the MPC
-# runner and identification, which the sanitized fuzz build would otherwise
-# compile as well. Only pneuma_solvers (study.cc enumerates solvers and
-# builds problems) comes as a library. Nothing that links this library may
-# also link pneuma_hardware or pneuma_runners (the same symbols twice).
+# The wire parsers come from pneuma_protocol (no numerics). The study, results
+# and log parsers are compiled in from their folders instead of linking
+# pneuma_studies / pneuma_sysid: those pull in the controller, the simulated
+# rig and identification, which the sanitized fuzz build would otherwise
+# compile as well. Nothing that links this library may also link
+# pneuma_studies or pneuma_sysid (the same symbols twice).
 add_library(pneuma_fuzz_targets STATIC
   fuzz_check.cc fuzz_wire.cc fuzz_problem_yaml.cc fuzz_study_yaml.cc fuzz_log_csv.cc fuzz_results_jsonl.cc
-  ${PROJECT_SOURCE_DIR}/hardware/wire_protocol.cc
-  ${PROJECT_SOURCE_DIR}/hardware/protocol_session.cc
-  ${PROJECT_SOURCE_DIR}/runners/study.cc
-  ${PROJECT_SOURCE_DIR}/runners/result_reader.cc
+  ${PROJECT_SOURCE_DIR}/runners/studies/study.cc
+  ${PROJECT_SOURCE_DIR}/runners/studies/result_reader.cc
   ${PROJECT_SOURCE_DIR}/runners/sysid/log_csv.cc)
-target_include_directories(pneuma_fuzz_targets PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pneuma_fuzz_targets PUBLIC pneuma_solvers nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt yaml-cpp ZLIB::ZLIB)
+target_include_directories(pneuma_fuzz_targets PUBLIC ${PROJECT_SOURCE_DIR} ${PNEUMA_INCLUDE_ROOT})
+target_link_libraries(pneuma_fuzz_targets PUBLIC pneuma_solvers pneuma_protocol nlohmann_json::nlohmann_json
+  PRIVATE fmt::fmt yaml-cpp)
 pneuma_warnings(pneuma_fuzz_targets)
 
 if(PNEUMA_FUZZ)

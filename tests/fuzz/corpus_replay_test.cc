@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "hardware/wire_protocol.h"
+#include "pneuma/hardware/protocol/wire_protocol.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace pneuma::fuzz {

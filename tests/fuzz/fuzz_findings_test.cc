@@ -7,11 +7,11 @@
 #include <stdexcept>
 #include <string>
 
-#include "problems/build_problem.h"
-#include "problems/problem_file.h"
-#include "runners/result_reader.h"
-#include "runners/sysid/log_csv.h"
-#include "runners/study.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/problem_file.h"
+#include "pneuma/runners/studies/result_reader.h"
+#include "pneuma/runners/sysid/log_csv.h"
+#include "pneuma/runners/studies/study.h"
 
 namespace pneuma {
 namespace {

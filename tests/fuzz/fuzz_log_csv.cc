@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "runners/sysid/log_csv.h"
+#include "pneuma/runners/sysid/log_csv.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace pneuma::fuzz {

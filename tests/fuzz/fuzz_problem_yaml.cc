@@ -7,8 +7,8 @@
 #include <exception>
 #include <string>
 
-#include "problems/build_problem.h"
-#include "problems/problem_file.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/problem_file.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace pneuma::fuzz {

@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <string>
 
-#include "runners/result_reader.h"
+#include "pneuma/runners/studies/result_reader.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace pneuma::fuzz {

@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "problems/problem_file.h"
-#include "runners/study.h"
+#include "pneuma/problems/problem_file.h"
+#include "pneuma/runners/studies/study.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace pneuma::fuzz {

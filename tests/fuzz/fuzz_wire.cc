@@ -9,8 +9,8 @@
 #include <cstring>
 #include <vector>
 
-#include "hardware/protocol_session.h"
-#include "hardware/wire_protocol.h"
+#include "pneuma/hardware/protocol/protocol_session.h"
+#include "pneuma/hardware/protocol/wire_protocol.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace pneuma::fuzz {

@@ -18,7 +18,9 @@ elseif(built_PNEUMA_TSAN)
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S "${SRC}/tests/install/consumer" -B "${cbuild}" -G Ninja
                         -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release
-                        "-DCMAKE_CXX_FLAGS=${san_flags}" "-DCMAKE_EXE_LINKER_FLAGS=${san_flags}" RESULT_VARIABLE rc)
+                        "-DCMAKE_CXX_FLAGS=${san_flags}" "-DCMAKE_EXE_LINKER_FLAGS=${san_flags}"
+                        -DCMAKE_DISABLE_FIND_PACKAGE_nlohmann_json=ON -DCMAKE_DISABLE_FIND_PACKAGE_yaml-cpp=ON
+                        RESULT_VARIABLE rc)
 if(rc)
   message(FATAL_ERROR "consumer configure failed (${rc})")
 endif()

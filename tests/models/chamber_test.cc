@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "fmt/format.h"
-#include "models/chamber.h"
+#include "pneuma/models/chamber.h"
 
 namespace pneuma {
 namespace {

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "fmt/format.h"
-#include "models/chamber.h"
-#include "models/cvodes_chamber.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/models/cvodes_chamber.h"
 
 namespace pneuma {
 namespace {

@@ -10,8 +10,8 @@
 #include <string>
 
 #include "fmt/format.h"
-#include "models/thin_plate.h"
-#include "models/valve.h"
+#include "pneuma/models/thin_plate.h"
+#include "pneuma/models/valve.h"
 
 namespace pneuma {
 namespace {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "models/joint.h"
+#include "pneuma/models/joint.h"
 
 namespace pneuma {
 namespace {

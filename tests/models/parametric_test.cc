@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "fmt/format.h"
-#include "models/parametric.h"
+#include "pneuma/models/parametric.h"
 
 namespace pneuma {
 namespace {

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "models/chamber.h"
-#include "models/joint.h"
-#include "models/parametric.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/models/joint.h"
+#include "pneuma/models/parametric.h"
 
 namespace pneuma {
 namespace {

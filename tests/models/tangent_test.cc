@@ -4,9 +4,9 @@
 
 #include <cmath>
 
-#include "models/autodiff.h"
-#include "models/parametric.h"
-#include "models/tangent.h"
+#include "pneuma/models/autodiff.h"
+#include "pneuma/models/parametric.h"
+#include "pneuma/models/tangent.h"
 
 namespace pneuma {
 namespace {

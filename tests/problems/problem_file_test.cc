@@ -1,7 +1,7 @@
 // The YAML problem file loader (problems/problem_file.h): the spec's example,
 // the round trip through ProblemConfigToYaml, every error case, the shipped
 // example files under tests/testdata/problems/.
-#include "problems/problem_file.h"
+#include "pneuma/problems/problem_file.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
 
 namespace pneuma {
 namespace {

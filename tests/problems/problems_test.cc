@@ -15,13 +15,13 @@
 #include <string>
 #include <vector>
 
-#include "problems/build_problem.h"
-#include "problems/chamber_dynamics.h"
-#include "problems/ocp.h"
-#include "problems/path_constraints.h"
-#include "problems/reference.h"
-#include "problems/registry.h"
-#include "problems/tracking_cost.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/chamber_dynamics.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/problems/path_constraints.h"
+#include "pneuma/problems/reference.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/problems/tracking_cost.h"
 
 namespace pneuma {
 namespace {

@@ -4,9 +4,9 @@
 
 #include <cmath>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/solvers/registry.h"
 #include "tests/solvers/lq_problem.h"
 
 namespace pneuma {

@@ -8,11 +8,11 @@
 #include <cmath>
 #include <cstdio>
 
-#include "problems/build_problem.h"
-#include "problems/chamber_dynamics.h"
-#include "problems/registry.h"
-#include "problems/tracking_cost.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/chamber_dynamics.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/problems/tracking_cost.h"
+#include "pneuma/solvers/registry.h"
 #include "tests/solvers/lq_problem.h"
 
 namespace pneuma {

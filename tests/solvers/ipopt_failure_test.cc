@@ -7,10 +7,10 @@
 #include <cstdio>
 #include <limits>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "problems/tracking_cost.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/problems/tracking_cost.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma {
 namespace {

@@ -7,10 +7,10 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "solvers/ipopt/collocation.h"
-#include "solvers/ipopt/multiple_shooting.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/solvers/ipopt/collocation.h"
+#include "pneuma/solvers/ipopt/multiple_shooting.h"
 
 namespace pneuma::ipopt {
 namespace {

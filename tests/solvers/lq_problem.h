@@ -4,9 +4,9 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "problems/chamber_dynamics.h"
-#include "problems/ocp.h"
-#include "problems/tracking_cost.h"
+#include "pneuma/problems/chamber_dynamics.h"
+#include "pneuma/problems/ocp.h"
+#include "pneuma/problems/tracking_cost.h"
 
 namespace pneuma::testing {
 

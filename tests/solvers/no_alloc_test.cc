@@ -5,9 +5,9 @@
 // only while armed; the test skips itself under ASan/TSan.
 #include <gtest/gtest.h>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/solvers/registry.h"
 #include "tests/support/malloc_counter.h"
 
 namespace pneuma {

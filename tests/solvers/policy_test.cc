@@ -2,9 +2,9 @@
 // nominal state, scaled feedback, horizon end.
 #include <gtest/gtest.h>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "solvers/policy.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/solvers/policy.h"
 
 namespace pneuma {
 namespace {

@@ -28,10 +28,10 @@
 #include <string>
 #include <vector>
 
-#include "problems/build_problem.h"
-#include "problems/problem_file.h"
-#include "problems/registry.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/problem_file.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma {
 namespace {

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <set>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "solvers/registry.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/solvers/registry.h"
 
 namespace pneuma {
 namespace {

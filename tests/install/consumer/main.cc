@@ -1,9 +1,11 @@
 // Solves chamber-sine through the installed package; exits 0 on convergence.
+// Headers come as <pneuma/...>, so they cannot clash with a consumer's own
+// problems/ or solvers/ folders (this project has a problems/ folder of its own).
 #include <cstdio>
 
-#include "problems/build_problem.h"
-#include "problems/registry.h"
-#include "solvers/registry.h"
+#include <pneuma/problems/build_problem.h>
+#include <pneuma/problems/registry.h>
+#include <pneuma/solvers/registry.h>
 
 int main() {
   const pneuma::Problem p = pneuma::BuildProblem(pneuma::ShippedProblemConfig("chamber-sine"));

@@ -1,0 +1,7 @@
+# pneuma_common: the utilities every role shares (output files, latency
+# statistics, tracking error, real-time priority, strict YAML fields). Depends
+# on no other Pneuma library.
+pneuma_library(pneuma_common EXPORT_NAME common
+  SOURCES output_guard.cc realtime_priority.cc
+  PRIVATE_HEADERS yaml_fields.h)
+target_link_libraries(pneuma_common PRIVATE fmt::fmt)

@@ -1,0 +1,173 @@
+#pragma once
+// Controller side of the wire protocol as a pure state machine: datagram
+// bytes, their source and the controller's clock go in; what to send back
+// comes out. No sockets and no clock reads, so every rule is unit-testable
+// and the reply path never allocates.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "pneuma/hardware/protocol/peer_address.h"
+#include "pneuma/hardware/protocol/rate_limiter.h"
+#include "pneuma/hardware/protocol/wire_protocol.h"
+
+namespace pneuma {
+
+/// Controller configuration of a session.
+/// Every FAULT the session sends is rate-limited, one limiter per kind so a
+/// flood of one kind (junk from a stranger) cannot starve another (the
+/// rejection a misconfigured driver needs). What a limit holds back is
+/// counted; bad-sensor episodes held back are reported by the next FAULT 1
+/// the limit lets through if they are still going on.
+struct SessionSettings {
+  int n_act = 1;                                   ///< actuators the controller plans for, 1..64
+  double rate_hz = 100.0;                          ///< controller rate sent in HELLO replies [Hz]
+  std::int64_t protocol_fault_interval_ns = kDefaultFaultIntervalNs;  ///< min gap between drop FAULTs (code 4) [ns]
+  std::int64_t hello_fault_interval_ns = kDefaultFaultIntervalNs;     ///< min gap between HELLO rejections (code 4) [ns]
+  std::int64_t sensor_fault_interval_ns = kDefaultFaultIntervalNs;    ///< min gap between FAULT 1s [ns]
+};
+
+/// Why the session dropped a datagram (never answered except by the
+/// rate-limited FAULT code 4).
+enum class DropReason : std::uint8_t {
+  kNone,
+  kMalformed,   ///< Decode* rejected it; SessionAction::decode says why
+  kWrongType,   ///< well formed, but a type the controller does not take (COMMAND)
+  kNoRun,       ///< STATE before any HELLO
+  kOtherPeer,   ///< STATE or FAULT from a source other than the run's peer (or before any run)
+  kWrongNAct,   ///< STATE or FAULT whose n_act differs from the controller's
+};
+const char* DropReasonName(DropReason reason);
+
+/// What the controller sends for one datagram handled.
+enum class SessionReply : std::uint8_t {
+  kNone,
+  kHello,    ///< SessionAction::hello, complete
+  kCommand,  ///< a COMMAND for the newest accepted STATE (see SessionAction)
+};
+
+/// The outcome of ProtocolSession::Handle. Every datagram it asks for goes
+/// to `to`, the source of the datagram handled: first the reply, then the
+/// fault if send_fault.
+struct SessionAction {
+  SessionReply reply = SessionReply::kNone;
+  PeerAddress to{};
+
+  /// reply == kHello: same seq and t_ns as the HELLO, own rate_hz and n_act.
+  HelloMessage hello;
+
+  /// reply == kCommand: header of the COMMAND. seq and t_ns echo the STATE
+  /// datagram answered (so the driver can match it), n_act is the
+  /// controller's, flags has kCommandFlagSafeValue when safe_mask != 0. The
+  /// controller adds kCommandFlagPastHorizon if needed, fills policy_age_ns
+  /// and u from ProtocolSession::latest_state() at plant_time(), and gives
+  /// every actuator in safe_mask its u_safe.
+  Header command_header{MessageType::kCommand};
+  std::uint64_t safe_mask = 0;  ///< bit i: actuator i has bad sensor data in the newest state
+  bool state_advanced = false;  ///< the STATE was newer: latest_state() / plant_time() changed
+
+  bool new_run = false;         ///< a HELLO was accepted: controller state from the old run is void
+  bool fault_received = false;  ///< a FAULT from the driver: see last_fault_received()
+
+  bool send_fault = false;
+  FaultMessage fault;           ///< send_fault: complete (code 1 bad sensor or 4 protocol)
+
+  DropReason drop = DropReason::kNone;
+  DecodeResult decode = DecodeResult::kOk;  ///< drop == kMalformed: the reason
+};
+
+/// Counters of everything the session saw; drops by reason.
+struct SessionCounters {
+  std::array<std::uint64_t, kDecodeResultCount> malformed{};  ///< by DecodeResult; [kOk] stays 0
+  std::uint64_t wrong_type = 0;
+  std::uint64_t no_run = 0;
+  std::uint64_t other_peer = 0;
+  std::uint64_t wrong_n_act = 0;
+
+  std::uint64_t faults_other_peer = 0;  ///< FAULTs not from the run's peer: ignored, never answered
+
+  std::uint64_t hellos_accepted = 0;
+  std::uint64_t hellos_rejected = 0;  ///< wrong n_act, answered by FAULT 4 (rate limit permitting)
+  std::uint64_t hello_faults_suppressed = 0;  ///< rejections held back by their rate limit
+  std::uint64_t states_newer = 0;
+  std::uint64_t states_duplicate = 0;
+  std::uint64_t states_older = 0;
+  std::uint64_t faults_received = 0;
+
+  std::uint64_t bad_sensor_episodes = 0;  ///< per actuator; one FAULT 1 may report several
+  std::uint64_t bad_sensor_faults_sent = 0;
+  std::uint64_t bad_sensor_faults_suppressed = 0;  ///< FAULT 1s held back by the rate limit
+  std::uint64_t protocol_faults_sent = 0;        ///< FAULT 4, drops and rejected HELLOs
+  std::uint64_t protocol_faults_suppressed = 0;  ///< drop FAULTs held back by the rate limit
+
+  std::uint64_t Dropped() const;  ///< sum of every drop reason
+};
+
+class ProtocolSession {
+ public:
+  /// Throws std::invalid_argument for n_act outside 1..64, a non-finite or
+  /// non-positive rate_hz, or a negative fault interval.
+  explicit ProtocolSession(const SessionSettings& settings);
+
+  /// Handles one received datagram from `from`; now_ns is the controller's
+  /// monotonic clock [ns], used only for the FAULT 4 rate limit.
+  SessionAction Handle(const std::uint8_t* data, std::size_t size, PeerAddress from,
+                       std::int64_t now_ns);
+
+  const SessionSettings& settings() const { return settings_; }
+  bool in_run() const { return in_run_; }
+  PeerAddress peer() const { return peer_; }               ///< valid when in_run()
+  double peer_rate_hz() const { return peer_rate_hz_; }    ///< the driver's HELLO rate [Hz]
+  std::uint64_t hello_t_ns() const { return t_ns_hello_; }  ///< time base of the run [ns]
+  std::uint64_t runs() const { return counters_.hellos_accepted; }
+
+  /// True once the run has a baseline STATE; latest_state() is then the
+  /// newest accepted STATE of the run.
+  bool has_state() const { return has_state_; }
+  const StateMessage& latest_state() const { return latest_; }
+  /// Plant time [s]: the largest (t_ns - t_ns_hello) * 1e-9 of the run's
+  /// accepted STATEs, starting at 0 at the HELLO; never decreases in a run.
+  double plant_time() const { return plant_time_s_; }
+  /// Actuators currently in a bad-sensor episode (bit i = actuator i).
+  std::uint64_t bad_mask() const { return bad_mask_; }
+
+  const FaultMessage& last_fault_received() const { return last_fault_; }
+  const SessionCounters& counters() const { return counters_; }
+
+ private:
+  void HandleHello(const std::uint8_t* data, std::size_t size, PeerAddress from,
+                   std::int64_t now_ns, SessionAction* action);
+  void HandleState(const std::uint8_t* data, std::size_t size, PeerAddress from,
+                   std::int64_t now_ns, SessionAction* action);
+  void HandleFault(const std::uint8_t* data, std::size_t size, PeerAddress from,
+                   std::int64_t now_ns, SessionAction* action);
+  // Counts the drop and, rate limit permitting, asks for a FAULT 4.
+  // authentic: the header passed the CRC, so its seq and t_ns can be echoed.
+  // answer false: the dropped datagram was a FAULT, which is never answered.
+  void Drop(DropReason reason, DecodeResult decode, const Header* authentic,
+            std::int64_t now_ns, SessionAction* action, bool answer = true);
+  void UpdateBadSensors(const StateMessage& state, std::int64_t now_ns, SessionAction* action);
+
+  SessionSettings settings_;
+  SessionCounters counters_;
+
+  bool in_run_ = false;
+  PeerAddress peer_{};
+  double peer_rate_hz_ = 0.0;
+  std::uint64_t t_ns_hello_ = 0;
+
+  bool has_state_ = false;
+  std::uint32_t last_seq_ = 0;
+  double plant_time_s_ = 0.0;
+  std::uint64_t bad_mask_ = 0;
+  StateMessage latest_;
+  StateMessage scratch_;  // decode target, so a rejected STATE never touches latest_
+
+  std::uint64_t unreported_mask_ = 0;  // episodes begun whose FAULT 1 the rate limit held back
+  RateLimiter drop_faults_;
+  RateLimiter hello_faults_;
+  RateLimiter sensor_faults_;
+  FaultMessage last_fault_;
+};
+
+}  // namespace pneuma

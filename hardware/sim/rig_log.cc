@@ -1,0 +1,88 @@
+#include "pneuma/hardware/sim/rig_log.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+#include <system_error>
+
+namespace pneuma {
+namespace {
+
+constexpr std::size_t kFileBuffer = 1 << 16;
+
+// Appends x as the shortest decimal that reads back exactly.
+char* Put(char* p, char* end, double x) {
+  const auto r = std::to_chars(p, end, x);
+  return r.ec == std::errc() ? r.ptr : p;
+}
+
+}  // namespace
+
+std::string RigLog::FileName(int i) {
+  char name[32];
+  std::snprintf(name, sizeof name, "actuator_%02d.csv", i);
+  return name;
+}
+
+RigLog::RigLog(const std::string& dir, int n_act) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("rig log: cannot create directory '" + dir + "': " + ec.message());
+  files_.reserve(n_act);
+  buffers_.reserve(n_act);
+  for (int i = 0; i < n_act; ++i) {
+    const std::string path = (fs::path(dir) / FileName(i)).string();
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) {
+      const int err = errno;
+      for (std::FILE* g : files_) std::fclose(g);
+      files_.clear();
+      throw std::runtime_error("rig log: cannot open '" + path + "': " + std::strerror(err));
+    }
+    buffers_.emplace_back(kFileBuffer);
+    std::setvbuf(f, buffers_.back().data(), _IOFBF, kFileBuffer);
+    files_.push_back(f);
+    std::fprintf(f, "%s\n", kHeader);
+  }
+}
+
+RigLog::~RigLog() {
+  for (std::FILE* f : files_) std::fclose(f);
+}
+
+bool RigLog::Append(double t_s, const double* u, const RigSensors& s) {
+  bool ok = true;
+  char line[256];
+  char* const end = line + sizeof line;
+  for (std::size_t i = 0; i < files_.size(); ++i) {
+    char* p = line;
+    p = Put(p, end, t_s);
+    *p++ = ',';
+    p = Put(p, end, u[i]);
+    *p++ = ',';
+    p = Put(p, end, s.p[i]);
+    *p++ = ',';
+    p = Put(p, end, s.v[i]);
+    *p++ = ',';
+    p = Put(p, end, s.v_dot[i]);
+    *p++ = ',';
+    p = Put(p, end, s.p_c);
+    *p++ = ',';
+    p = Put(p, end, s.p_r);
+    *p++ = '\n';
+    const std::size_t len = static_cast<std::size_t>(p - line);
+    if (std::fwrite(line, 1, len, files_[i]) != len) ok = false;
+  }
+  ++rows_;
+  if (!ok) ++write_errors_;
+  return ok;
+}
+
+void RigLog::Flush() {
+  for (std::FILE* f : files_) std::fflush(f);
+}
+
+}  // namespace pneuma

@@ -1,0 +1,46 @@
+#pragma once
+// Per-tick identification log of the rig: one CSV per actuator,
+// DIR/actuator_XX.csv, header `t,u,p,v,v_dot,p_c,p_r`, SI units (t [s] on
+// the plant clock, u the command applied over the tick [V], then the readings
+// sent in that tick's STATE). Rows are formatted into fixed buffers with
+// shortest round-trip decimals: appending never allocates.
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "pneuma/hardware/sim/sim_rig.h"
+
+namespace pneuma {
+
+class RigLog {
+ public:
+  /// Creates dir (and its parents) and opens one file per actuator,
+  /// replacing files of the same name. Throws std::runtime_error naming the
+  /// path that failed.
+  RigLog(const std::string& dir, int n_act);
+  ~RigLog();  ///< flushes and closes
+  RigLog(const RigLog&) = delete;
+  RigLog& operator=(const RigLog&) = delete;
+
+  /// "actuator_07.csv" for i = 7.
+  static std::string FileName(int i);
+  static constexpr const char* kHeader = "t,u,p,v,v_dot,p_c,p_r";
+
+  /// One row per actuator: t [s], u[i] [V] and the readings of s. Returns
+  /// false (and counts it) when a write fails.
+  bool Append(double t_s, const double* u, const RigSensors& s);
+  void Flush();
+
+  int n_act() const { return static_cast<int>(files_.size()); }
+  std::uint64_t rows() const { return rows_; }  ///< rows per file
+  std::uint64_t write_errors() const { return write_errors_; }
+
+ private:
+  std::vector<std::FILE*> files_;
+  std::vector<std::vector<char>> buffers_;  // stdio buffers, owned here
+  std::uint64_t rows_ = 0;
+  std::uint64_t write_errors_ = 0;
+};
+
+}  // namespace pneuma

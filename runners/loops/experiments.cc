@@ -1,0 +1,204 @@
+#include "pneuma/runners/loops/experiments.h"
+
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <thread>
+
+#include "pneuma/hardware/sim/rig_config.h"
+#include "pneuma/problems/registry.h"
+#include "pneuma/runners/studies/machine_info.h"
+#include "pneuma/runners/control/closed_loop.h"
+#include "pneuma/runners/control/mpc_controller.h"
+#include "pneuma/runners/control/pidf_controller.h"
+#include "pneuma/runners/control/rig_plant.h"
+#include "pneuma/runners/loops/udp_loop.h"
+#include "pneuma/runners/studies/result_io.h"
+#include "pneuma/solvers/registry.h"
+
+namespace pneuma {
+namespace {
+
+RigConfig ChamberRig(int n_act, uint64_t seed) {
+  RigConfig rc;
+  rc.n_act = n_act;
+  rc.mode = RigMode::kChamber;
+  rc.seed = seed;
+  return rc;
+}
+
+nlohmann::json Line(const std::string& experiment, const std::string& problem, const std::string& controller,
+                    const ClosedLoopMetrics& m, const ClosedLoopTrace& tr, double lead_ms) {
+  nlohmann::json j;
+  j["experiment"] = experiment;
+  j["problem"] = problem;
+  j["solver"] = controller;
+  j["mode"] = "closed_loop";
+  j["plant"] = m.plant;
+  j["status"] = "converged";
+  j["metrics"] = {{"rmse_kPa", m.rmse_kPa},
+                  {"max_error_kPa", m.max_error_kPa},
+                  {"command_total_variation", m.command_total_variation},
+                  {"compute_ms_p50", m.compute_ms_p50},
+                  {"compute_ms_p99", m.compute_ms_p99},
+                  {"compute_ms_max", m.compute_ms_max},
+                  {"deadline_misses", m.deadline_misses},
+                  {"anticipation_ms", lead_ms}};
+  j["dt"] = tr.t.size() > 1 ? tr.t[1] - tr.t[0] : 0.0;
+  j["N"] = static_cast<int>(tr.t.size());
+  // Result-line layout: one value per tick, or one list of channels per tick.
+  auto per_tick = [](const std::vector<std::vector<double>>& ch) {
+    if (ch.size() == 1) return nlohmann::json(ch[0]);
+    nlohmann::json rows = nlohmann::json::array();
+    for (size_t k = 0; !ch.empty() && k < ch[0].size(); ++k) {
+      nlohmann::json row = nlohmann::json::array();
+      for (const auto& c : ch) row.push_back(c[k]);
+      rows.push_back(row);
+    }
+    return rows;
+  };
+  j["u"] = per_tick(tr.u);
+  j["p"] = per_tick(tr.p_kPa);
+  j["pdes"] = per_tick(tr.pdes_kPa);
+  j["git_revision"] = GitRevision();
+  j["machine"] = MachineInfo();
+  j["date"] = UtcNow();
+  return j;
+}
+
+std::string MpcVsPidf(const ExperimentOptions& o, const std::string& out) {
+  const double duration = o.duration_s > 0 ? o.duration_s : 6.0;
+  std::vector<std::pair<std::string, ProblemConfig>> cases;
+  cases.emplace_back("sine", ShippedProblemConfig("chamber-sine"));
+  cases.emplace_back("random", ShippedProblemConfig("chamber-random"));
+  ProblemConfig jump = ShippedProblemConfig("chamber-sine");
+  jump.reference.kind = ReferenceKind::kJump;
+  jump.reference.low = 150;
+  jump.reference.high = 550;
+  jump.reference.amplitude = 50;
+  jump.reference.freq_hz = 1.0;
+  jump.reference.mean_interval_s = 1.0;
+  jump.reference.seed = 3;
+  jump.name = "chamber-jump";
+  cases.emplace_back("jump", jump);
+  fmt::print("{:<8} {:<12} {:>10} {:>10} {:>12}\n", "ref", "controller", "rmse kPa", "max kPa", "lead ms");
+  for (const auto& [label, cfg] : cases) {
+    MpcController mpc(cfg, MakeSolver(o.solver), MpcSettings{});
+    PidfController pidf(cfg, PidfGains{});
+    double rmse[2];
+    int i = 0;
+    for (Controller* c : {static_cast<Controller*>(&mpc), static_cast<Controller*>(&pidf)}) {
+      auto plant = MakeRigPlant(ChamberRig(1, 11));
+      ClosedLoopOptions co;
+      co.duration_s = duration;
+      co.latency = LatencyModel::Parse(c == &mpc ? "measured" : "0");
+      ClosedLoopTrace tr;
+      const ClosedLoopMetrics m = RunClosedLoop(*c, *plant, co, &tr);
+      const double lead = label == "sine" ? 0.0 : MeanAnticipationMs(tr, 0);
+      rmse[i++] = m.rmse_kPa;
+      fmt::print("{:<8} {:<12} {:>10.2f} {:>10.1f} {:>12.1f}\n", label, c->name(), m.rmse_kPa, m.max_error_kPa, lead);
+      AppendJsonLine(out, Line("mpc-vs-pidf", cfg.name, c->name(), m, tr, lead));
+    }
+    fmt::print("{:<8} PIDF/MPC RMSE ratio {:.2f}\n", label, rmse[1] / rmse[0]);
+  }
+  return out;
+}
+
+std::string Robustness(const ExperimentOptions& o, const std::string& out) {
+  const double duration = o.duration_s > 0 ? o.duration_s : 6.0;
+  // Two actuators planned with the volume-locked, leak-free parametric model.
+  ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  cfg.hand_config.n_act = 2;
+  cfg.name = "hand-2";
+  double rmse[2];
+  int i = 0;
+  for (RigMode mode : {RigMode::kChamber, RigMode::kHand}) {
+    RigConfig rc = ChamberRig(2, 5);
+    rc.mode = mode;  // hand: both muscles on one joint, moving and leaking
+    MpcController mpc(cfg, MakeSolver(o.solver), MpcSettings{});
+    auto plant = MakeRigPlant(rc);
+    ClosedLoopOptions co;
+    co.duration_s = duration;
+    ClosedLoopTrace tr;
+    ClosedLoopMetrics m = RunClosedLoop(mpc, *plant, co, &tr);
+    m.plant = mode == RigMode::kChamber ? "simulated_rig/locked_chambers" : "simulated_rig/moving_leaking_muscles";
+    rmse[i++] = m.rmse_kPa;
+    fmt::print("{:<40} rmse {:.2f} kPa, max {:.1f} kPa\n", m.plant, m.rmse_kPa, m.max_error_kPa);
+    AppendJsonLine(out, Line("robustness", cfg.name, mpc.name(), m, tr, 0.0));
+  }
+  fmt::print("RMSE growth from locked chambers to moving, leaking muscles: x{:.2f}\n", rmse[1] / rmse[0]);
+  return out;
+}
+
+std::string Hand(const ExperimentOptions& o, const std::string& out) {
+  const double duration = o.duration_s > 0 ? o.duration_s : 60.0;
+  const ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  auto solver = MakeSolver(o.solver);
+  solver->Set("threads", "2");
+  MpcController mpc(cfg, std::move(solver), MpcSettings{});
+  struct Ctx {
+    std::atomic<int> port{0};
+  } ctx;
+  UdpLoopOptions lo;
+  lo.listen = "udp://127.0.0.1:0";
+  lo.duration_s = duration;
+  lo.rate_hz = 200;
+  lo.rt_priority = 20;  // as `pneuma mpc` (a warning without the privilege)
+  lo.on_bound = [](int port, void* c) { static_cast<Ctx*>(c)->port = port; };
+  lo.on_bound_ctx = &ctx;
+  // The rig, a separate process, is started once the controller is bound.
+  pid_t rig = -1;
+  std::thread launcher([&] {
+    while (ctx.port == 0) usleep(1000);
+    const std::string url = fmt::format("udp://127.0.0.1:{}", ctx.port);
+    const std::string dur = fmt::format("{}", duration);
+    rig = fork();
+    if (rig == 0) {
+      execl(o.pneuma_binary.c_str(), o.pneuma_binary.c_str(), "rig", "--controller", url.c_str(), "--n-act", "40",
+            "--mode", "hand", "--rate", "200", "--duration", dur.c_str(), "--quiet", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+  });
+  const UdpLoopSummary s = RunUdpController(mpc, lo);
+  launcher.join();
+  if (rig > 0) {
+    int status = 0;
+    waitpid(rig, &status, 0);
+  }
+  nlohmann::json j = s.ToJson();
+  j["experiment"] = "hand";
+  j["problem"] = cfg.name;
+  j["solver"] = mpc.name();
+  j["mode"] = "closed_loop_udp";
+  j["duration_s"] = duration;
+  j["git_revision"] = GitRevision();
+  j["machine"] = MachineInfo();
+  j["date"] = UtcNow();
+  const double mean_rmse = s.rmse_kPa.empty() ? 0 : std::accumulate(s.rmse_kPa.begin(), s.rmse_kPa.end(), 0.0) / s.rmse_kPa.size();
+  fmt::print("hand-40 over UDP, {:.0f} s at 200 Hz: {} STATEs answered, {} late, reply latency p50/p99/max "
+             "{:.0f}/{:.0f}/{:.0f} us, policy lag (state to policy ready) p50/p99 {:.1f}/{:.1f} ms, planner overruns {}/{}, mean RMSE {:.2f} kPa\n",
+             duration, s.states_answered, s.late_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max, s.lag_ms_p50,
+             s.lag_ms_p99, s.planner_overruns, s.plans, mean_rmse);
+  AppendJsonLine(out, j);
+  return out;
+}
+
+}  // namespace
+
+std::string RunExperiment(const ExperimentOptions& o) {
+  std::filesystem::create_directories(o.out_dir);
+  const std::string out = (std::filesystem::path(o.out_dir) / (o.name + ".jsonl")).string();
+  if (o.name != "mpc-vs-pidf" && o.name != "robustness" && o.name != "hand")
+    throw std::invalid_argument(fmt::format("unknown experiment '{}'; valid: mpc-vs-pidf, robustness, hand", o.name));
+  if (std::filesystem::exists(out)) std::filesystem::remove(out);  // an experiment's file is its own last run
+  if (o.name == "mpc-vs-pidf") return MpcVsPidf(o, out);
+  if (o.name == "robustness") return Robustness(o, out);
+  return Hand(o, out);
+}
+
+}  // namespace pneuma

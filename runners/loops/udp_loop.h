@@ -1,0 +1,62 @@
+#pragma once
+// The controller's side of the wire protocol over UDP: answer every STATE at
+// once from the current policy, feed the planner, keep the valves safe.
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "pneuma/runners/control/controller.h"
+
+namespace pneuma {
+
+struct UdpLoopOptions {
+  std::string listen = "udp://127.0.0.1:0";
+  double duration_s = 0;        ///< plant time [s]; 0: until stopped (SIGINT/SIGTERM or `stop`)
+  double rate_hz = 200;         ///< announced in HELLO replies; deadline for reply latency
+  double settle_s = 0.25;       ///< tracking metrics skip the run's first settle_s of plant time
+  std::string log_path;         ///< per-tick JSONL log (written at the end)
+  bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
+  const std::atomic<bool>* stop = nullptr;
+  /// SCHED_FIFO priority of the reply thread (the caller's), 1..99; 0 keeps
+  /// the normal policy. Refused (no privilege): a warning, the loop runs on.
+  int rt_priority = 0;
+  /// Minimum gap between two FAULT 2 (planner failure) messages [ns].
+  int64_t planner_fault_interval_ns = 1000000000;
+  /// Called once bound, with the actual port (tests bind port 0).
+  void (*on_bound)(int port, void* ctx) = nullptr;
+  void* on_bound_ctx = nullptr;
+};
+
+struct UdpLoopSummary {
+  uint64_t states_answered = 0, hellos = 0, dropped = 0, faults_sent = 0, faults_received = 0;
+  uint64_t safe_replies = 0, late_replies = 0, planner_failures = 0, plans = 0, planner_overruns = 0;
+  // Every fault the controller saw, by kind (ToJson: "drops" and "faults").
+  uint64_t states_newer = 0, states_duplicate = 0, states_older = 0;
+  uint64_t past_horizon_replies = 0;   ///< the policy ran out: safe values, flag bit 1
+  uint64_t bad_sensor_replies = 0;     ///< replies with at least one actuator vented for bad sensors
+  uint64_t oversized = 0;              ///< datagrams larger than any protocol message (dropped)
+  uint64_t hellos_rejected = 0;
+  uint64_t bad_sensor_episodes = 0;
+  uint64_t planner_failure_episodes = 0;  ///< from a failed plan to the next good one
+  std::array<uint64_t, 5> faults_received_by_code{};  ///< [1..4]; [0] other codes
+  std::array<uint64_t, 5> faults_sent_by_code{};      ///< [1] FAULT 1, [2] FAULT 2, [4] FAULT 4
+  uint64_t faults_suppressed = 0;      ///< held back by the rate limits (every kind)
+  nlohmann::json drops = nlohmann::json::object();  ///< the session's drop counters by reason
+  double reply_us_p50 = 0, reply_us_p99 = 0, reply_us_max = 0;
+  double lag_ms_p50 = 0, lag_ms_p99 = 0;  ///< policy lag: state received -> policy published
+  double first_use_age_ms_p50 = 0, first_use_age_ms_p99 = 0;  ///< state received -> first reply using it
+  std::string reply_scheduling;  ///< the reply thread's policy, e.g. "SCHED_FIFO 20"
+  std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator (pressure-tracking problems)
+  std::vector<double> angle_rmse_rad, angle_max_error_rad;  ///< per joint (the joint problem)
+  nlohmann::json ToJson() const;
+};
+
+/// Runs until the duration elapses (counted from the first HELLO) or stop is
+/// set. On exit the last peer gets one more COMMAND with every valve safe.
+UdpLoopSummary RunUdpController(Controller& controller, const UdpLoopOptions& options);
+
+}  // namespace pneuma

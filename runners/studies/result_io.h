@@ -1,0 +1,31 @@
+#pragma once
+// Result lines (spec problems.md section 6): one JSON object per solve, one
+// line each in a .jsonl file.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "pneuma/problems/ocp.h"
+#include "pneuma/solvers/result.h"
+#include "pneuma/solvers/solver.h"
+
+namespace pneuma {
+
+/// The JSON object of one solve: solver, problem, status, cost, iterations,
+/// timings, trace and the trajectories u, p (kPa) and pdes (kPa).
+nlohmann::json ResultToJson(const Problem& p, const Solver& solver, const SolveResult& r);
+/// The line written when a solve could not even start (bad setup etc.).
+nlohmann::json FailedResultJson(const std::string& problem, const std::string& solver, const std::string& reason);
+
+/// Appends one line and flushes it in a single write, so a killed run leaves
+/// at worst one torn last line. Throws std::runtime_error naming the file.
+void AppendJsonLine(const std::string& path, const nlohmann::json& line);
+
+/// Call before appending to a file a killed run may have left: when its last
+/// line has no newline (a torn write), that fragment is cut off, so the next
+/// appended line does not fuse with it into one more unreadable line (which
+/// would lose that entry too). A last line that is a whole JSON object and
+/// only lacks its newline gets the newline instead. Returns what was done
+/// ("" when the file was missing or ended cleanly). Throws naming the file.
+std::string RepairTornTail(const std::string& path);
+
+}  // namespace pneuma

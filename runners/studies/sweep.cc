@@ -1,0 +1,333 @@
+#include "pneuma/runners/studies/sweep.h"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "pneuma/hardware/sim/rig_config.h"
+#include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/problem_file.h"
+#include "pneuma/runners/control/closed_loop.h"
+#include "pneuma/runners/control/mpc_controller.h"
+#include "pneuma/runners/control/rig_plant.h"
+#include "pneuma/runners/studies/result_io.h"
+#include "pneuma/common/yaml_fields.h"
+#include "pneuma/solvers/registry.h"
+
+namespace pneuma {
+namespace {
+
+using yaml_fields::As;
+using yaml_fields::Fail;
+
+// More grid entries than this is a typo, not a study (each is a solve).
+constexpr double kMaxSweepEntries = 1e6;
+
+bool IsSolverKey(const std::string& key) { return key.rfind("solver.", 0) == 0; }
+
+// The problem with the grid point's problem-file keys applied: through the
+// problem-file reader, so every key is validated exactly as in a file.
+ProblemConfig ApplyProblemKeys(const SweepSpec& spec, const SweepEntry& e) {
+  YAML::Node root = YAML::Load(spec.study.problems[e.problem].yaml);
+  for (size_t a = 0; a < spec.axes.size(); ++a) {
+    const std::string& key = spec.axes[a].key;
+    if (IsSolverKey(key)) continue;
+    YAML::Node node = root;
+    size_t start = 0;
+    std::vector<std::string> parts;
+    for (size_t dot; (dot = key.find('.', start)) != std::string::npos; start = dot + 1)
+      parts.push_back(key.substr(start, dot - start));
+    parts.push_back(key.substr(start));
+    std::vector<YAML::Node> chain = {root};
+    for (size_t i = 0; i + 1 < parts.size(); ++i) chain.push_back(chain.back()[parts[i]]);
+    chain.back()[parts.back()] = YAML::Load(spec.axes[a].values[e.point[a]]);
+  }
+  YAML::Emitter out;
+  out << root;
+  return ParseProblemYaml(out.c_str(), fmt::format("{} (sweep point {})", spec.origin, e.index));
+}
+
+std::unique_ptr<Solver> MakeEntrySolver(const SweepSpec& spec, const SweepEntry& e) {
+  auto solver = MakeSolver(e.solver);
+  auto it = spec.study.settings.find(e.solver);
+  if (it != spec.study.settings.end())
+    for (const auto& [k, v] : it->second) solver->Set(k, v);
+  for (size_t a = 0; a < spec.axes.size(); ++a)
+    if (IsSolverKey(spec.axes[a].key)) solver->Set(spec.axes[a].key.substr(7), spec.axes[a].values[e.point[a]]);
+  return solver;
+}
+
+nlohmann::json RunOpenLoop(const ProblemConfig& config, Solver& solver) {
+  const Problem p = BuildProblem(config);
+  if (auto why = solver.ExplainUnsupported(p); !why.empty()) return FailedResultJson(p.name, solver.name(), why);
+  solver.Setup(p);
+  return ResultToJson(p, solver, solver.Solve(p));
+}
+
+nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& config, std::unique_ptr<Solver> solver) {
+  const std::string solver_name = solver->name();
+  MpcSettings ms;
+  ms.iterations = solver->settings().max_iterations < 200 ? solver->settings().max_iterations : 10;
+  // A tolerance the study sets is the planner's; the solvers' offline default is replaced by the MPC's.
+  if (solver->settings().tolerance != SolverSettings{}.tolerance) ms.tolerance = solver->settings().tolerance;
+  MpcController mpc(config, std::move(solver), ms);
+  std::unique_ptr<Plant> plant;
+  if (spec.plant == "model") {
+    plant = MakeModelPlant(config);
+  } else {
+    RigConfig rc;
+    rc.n_act = mpc.n_act();
+    // The joint's two muscles drive one joint of the rig's hand; chamber
+    // problems get volume-locked chambers.
+    rc.mode = mpc.n_joints() > 0 ? RigMode::kHand : RigMode::kChamber;
+    rc.rate_hz = 1.0 / config.dt;
+    plant = MakeRigPlant(rc);
+  }
+  ClosedLoopOptions o;
+  o.duration_s = spec.duration_s;
+  o.settle_s = spec.settle_s;
+  o.latency = LatencyModel::Parse(spec.latency);
+  const ClosedLoopMetrics m = RunClosedLoop(mpc, *plant, o);
+  const long ticks = std::lround(spec.duration_s / config.dt);
+  nlohmann::json j = {{"solver", solver_name}, {"problem", config.name}, {"status", "converged"}};
+  j["plant"] = m.plant;
+  j["solve_time_s"] = m.compute_ms_p50 * 1e-3;
+  j["metrics"] = {{"command_total_variation", m.command_total_variation},
+                  {"valve_range_fraction", m.valve_range_fraction},
+                  {"compute_ms_p50", m.compute_ms_p50},
+                  {"compute_ms_p99", m.compute_ms_p99},
+                  {"compute_ms_max", m.compute_ms_max},
+                  {"deadline_misses", m.deadline_misses},
+                  {"ticks", ticks},
+                  {"loop_rate_hz", 1.0 / config.dt}};
+  // What the problem tracks: pressures, or (the joint) an angle.
+  if (mpc.n_joints() > 0) {
+    j["metrics"]["angle_rmse_rad"] = m.angle_rmse_rad;
+    j["metrics"]["angle_max_error_rad"] = m.angle_max_error_rad;
+  } else {
+    j["metrics"]["rmse_kPa"] = m.rmse_kPa;
+    j["metrics"]["max_error_kPa"] = m.max_error_kPa;
+  }
+  return j;
+}
+
+}  // namespace
+
+SweepSpec LoadSweepFile(const std::string& path) {
+  SweepSpec spec;
+  spec.origin = path;
+  spec.study = LoadStudyFile(path);
+  YAML::Node root = YAML::LoadFile(path);
+  const YAML::Node sweep = root["sweep"];
+  if (!sweep || !sweep.IsMap() || sweep.size() == 0)
+    Fail(path, "sweep", "expected a non-empty mapping {key: [values...]} (an empty grid has nothing to run)");
+  for (const auto& kv : sweep) {
+    SweepAxis axis;
+    axis.key = As<std::string>(kv.first, path, "sweep", "a key name");
+    if (!kv.second.IsSequence() || kv.second.size() == 0)
+      Fail(path, "sweep." + axis.key, "expected a non-empty list of values");
+    for (const auto& v : kv.second) {
+      if (!v.IsScalar()) Fail(path, "sweep." + axis.key, "expected scalar values");
+      axis.values.push_back(v.Scalar());
+    }
+    spec.axes.push_back(std::move(axis));
+  }
+  if (const YAML::Node modes = root["modes"]) {
+    spec.modes.clear();
+    if (!modes.IsSequence() || modes.size() == 0) Fail(path, "modes", "expected a list of open_loop / closed_loop");
+    for (const auto& m : modes) {
+      const std::string s = As<std::string>(m, path, "modes", "open_loop or closed_loop");
+      if (s != "open_loop" && s != "closed_loop") Fail(path, "modes", fmt::format("expected open_loop or closed_loop, got '{}'", s));
+      spec.modes.push_back(s);
+    }
+  }
+  if (const YAML::Node cl = root["closed_loop"]) {
+    if (!cl.IsMap()) Fail(path, "closed_loop", "expected {duration_s, settle_s, latency, plant}");
+    for (const auto& kv : cl) {
+      const std::string k = As<std::string>(kv.first, path, "closed_loop", "a key name");
+      const std::string key = "closed_loop." + k;
+      if (k == "duration_s") spec.duration_s = As<double>(kv.second, path, key, "a number of seconds");
+      else if (k == "settle_s") spec.settle_s = As<double>(kv.second, path, key, "a number of seconds");
+      else if (k == "latency") spec.latency = As<std::string>(kv.second, path, key, "measured, 0 or a number of ms");
+      else if (k == "plant") spec.plant = As<std::string>(kv.second, path, key, "rig or model");
+      else Fail(path, "closed_loop." + k, "unknown key; valid: duration_s, settle_s, latency, plant");
+    }
+    if (!(spec.duration_s > 0 && std::isfinite(spec.duration_s)))
+      Fail(path, "closed_loop.duration_s", fmt::format("expected a finite time > 0 s, got {}", spec.duration_s));
+    if (!(spec.settle_s >= 0 && spec.settle_s < spec.duration_s))
+      Fail(path, "closed_loop.settle_s", fmt::format("expected 0 <= settle_s < duration_s ({} s), got {}", spec.duration_s,
+                                                     spec.settle_s));
+    if (spec.plant != "rig" && spec.plant != "model") Fail(path, "closed_loop.plant", "expected rig or model");
+    LatencyModel::Parse(spec.latency);
+  }
+  if (spec.study.problems.empty()) Fail(path, "problems", "expected at least one problem");
+  if (spec.study.solvers.empty()) Fail(path, "solvers", "expected at least one solver");
+  double entries = static_cast<double>(spec.study.problems.size() * spec.study.solvers.size() * spec.modes.size()) *
+                   spec.study.repeat;
+  for (const auto& a : spec.axes) entries *= static_cast<double>(a.values.size());
+  if (entries > kMaxSweepEntries)
+    Fail(path, "sweep", fmt::format("the grid has {:.3g} entries (problems x solvers x modes x repeat x every axis); "
+                                    "expected at most {:.0f}", entries, kMaxSweepEntries));
+  // Check every grid point now: a bad value fails before anything runs.
+  for (const auto& e : EnumerateSweep(spec)) {
+    ApplyProblemKeys(spec, e);
+    MakeEntrySolver(spec, e);
+  }
+  return spec;
+}
+
+std::vector<SweepEntry> EnumerateSweep(const SweepSpec& spec) {
+  std::vector<SweepEntry> out;
+  std::vector<int> point(spec.axes.size(), 0);
+  size_t points = 1;
+  for (const auto& a : spec.axes) points *= a.values.size();
+  for (size_t pi = 0; pi < spec.study.problems.size(); ++pi)
+    for (const auto& solver : spec.study.solvers)
+      for (const auto& mode : spec.modes)
+        for (size_t g = 0; g < points; ++g) {
+          size_t rest = g;
+          std::string grid_text;
+          for (size_t a = spec.axes.size(); a-- > 0;) {
+            point[a] = static_cast<int>(rest % spec.axes[a].values.size());
+            rest /= spec.axes[a].values.size();
+          }
+          for (size_t a = 0; a < spec.axes.size(); ++a) grid_text += spec.axes[a].key + "=" + spec.axes[a].values[point[a]] + ";";
+          for (int r = 0; r < spec.study.repeat; ++r) {
+            SweepEntry e;
+            e.index = static_cast<int>(out.size());
+            e.problem = static_cast<int>(pi);
+            e.solver = solver;
+            e.mode = mode;
+            e.point = point;
+            e.repeat = r;
+            e.key = HashHex(spec.study.problems[pi].hash + "|" + solver + "|" + mode + "|" + grid_text + "|" +
+                            std::to_string(r));
+            out.push_back(std::move(e));
+          }
+        }
+  return out;
+}
+
+std::string SweepHash(const SweepSpec& spec) {
+  std::string text = StudyHash(spec.study) + "|" + spec.latency + "|" + spec.plant + fmt::format("|{}|{}", spec.duration_s, spec.settle_s);
+  for (const auto& m : spec.modes) text += "|" + m;
+  for (const auto& a : spec.axes) {
+    text += "|" + a.key;
+    for (const auto& v : a.values) text += "," + v;
+  }
+  return HashHex(text);
+}
+
+RunSummary RunSweep(const SweepSpec& spec, const std::vector<SweepEntry>& entries, const RunOptions& o) {
+  std::vector<KeyedEntry> keyed;
+  for (const auto& e : entries) keyed.push_back({e.index, e.key});
+  const nlohmann::json common = {
+      {"study", {{"name", spec.study.name}, {"hash", SweepHash(spec)}, {"n_entries", entries.size()}}}};
+  return RunKeyedEntries(spec.study.name, keyed, o,
+                         [&](size_t i) {
+                           const SweepEntry& e = entries[i];
+                           nlohmann::json line;
+                           try {
+                             const ProblemConfig config = ApplyProblemKeys(spec, e);
+                             auto solver = MakeEntrySolver(spec, e);
+                             line = e.mode == "open_loop" ? RunOpenLoop(config, *solver)
+                                                          : RunClosedLoopEntry(spec, config, std::move(solver));
+                           } catch (const std::exception& ex) {
+                             line = FailedResultJson(spec.study.problems[e.problem].config.name, e.solver, ex.what());
+                           }
+                           line["mode"] = e.mode;
+                           line["repeat"] = e.repeat;
+                           nlohmann::json grid = nlohmann::json::object();
+                           for (size_t a = 0; a < spec.axes.size(); ++a) {
+                             const std::string& v = spec.axes[a].values[e.point[a]];
+                             nlohmann::json parsed = nlohmann::json::parse(v, nullptr, false);
+                             grid[spec.axes[a].key] = parsed.is_discarded() ? nlohmann::json(v) : parsed;
+                           }
+                           line["grid"] = grid;
+                           line["problem_hash"] = spec.study.problems[e.problem].hash;
+                           return line;
+                         },
+                         common);
+}
+
+namespace {
+
+// Single-quoted for bash: paths with spaces or quotes survive.
+std::string ShellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// #SBATCH lines are parsed by sbatch, not by a shell: a value is safest
+// without blanks or quotes, so the job name keeps only plain characters.
+std::string JobName(const std::string& study) {
+  std::string n = "pneuma-";
+  for (char c : study) n += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.' ? c : '_';
+  return n;
+}
+
+}  // namespace
+
+std::string EmitSlurm(const SweepSpec& spec, const std::string& study_path, const std::string& dir, int shards,
+                      const std::string& pneuma_binary) {
+  if (shards < 1) throw std::invalid_argument("--shards: expected >= 1");
+  if (std::filesystem::absolute(dir).string().find_first_of(" \t\n'\"") != std::string::npos)
+    throw std::invalid_argument(fmt::format(
+        "--emit-slurm: '{}': expected a directory path without blanks or quotes (#SBATCH lines cannot quote them)",
+        std::filesystem::absolute(dir).string()));
+  std::filesystem::create_directories(dir);
+  const std::string abs_dir = std::filesystem::canonical(dir).string();
+  const std::string study = std::filesystem::canonical(study_path).string();
+  const std::string bin = ShellQuote(pneuma_binary);
+  // Every path is absolute and the jobs start in DIR (--chdir), so the
+  // scripts run from any submit directory and on any node sharing DIR.
+  {
+    std::ofstream f(abs_dir + "/sweep_array.sbatch");
+    f << "#!/bin/bash\n"
+      << "#SBATCH --job-name=" << JobName(spec.study.name) << "\n"
+      << "#SBATCH --array=0-" << shards - 1 << "\n"
+      << "#SBATCH --ntasks=1\n"
+      << "#SBATCH --chdir=" << abs_dir << "\n"
+      << "#SBATCH --output=" << abs_dir << "/shard_%a.log\n"
+      << "# One shard of the sweep per array task; rerunning resumes.\n"
+      << "exec " << bin << " sweep " << ShellQuote(study) << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards
+      << " --out " << abs_dir << "/shard_${SLURM_ARRAY_TASK_ID}.jsonl --quiet\n";
+  }
+  {
+    std::ofstream f(abs_dir + "/merge.sbatch");
+    f << "#!/bin/bash\n"
+      << "#SBATCH --job-name=" << JobName(spec.study.name) << "-merge\n"
+      << "#SBATCH --ntasks=1\n"
+      << "#SBATCH --chdir=" << abs_dir << "\n"
+      << "#SBATCH --output=" << abs_dir << "/merge.log\n"
+      << "exec " << bin << " merge " << abs_dir << "/merged.jsonl";
+    for (int i = 0; i < shards; ++i) f << " " << abs_dir << "/shard_" << i << ".jsonl";
+    f << " --force\n";
+  }
+  const std::string submit = abs_dir + "/submit.sh";
+  {
+    std::ofstream f(submit);
+    f << "#!/bin/bash\n"
+      << "# Submits the shard array, then the merge once every shard succeeded; a failed\n"
+      << "# shard cancels the merge. Arguments go to both sbatch calls (e.g. --partition=P).\n"
+      << "set -euo pipefail\n"
+      << "array=$(sbatch --parsable \"$@\" " << abs_dir << "/sweep_array.sbatch)\n"
+      << "array=${array%%;*}\n"
+      << "merge=$(sbatch --parsable \"$@\" --dependency=afterok:${array} --kill-on-invalid-dep=yes " << abs_dir
+      << "/merge.sbatch)\n"
+      << "echo \"submitted: array job ${array} (" << shards << " shards), merge job ${merge%%;*}; results in "
+      << abs_dir << "/merged.jsonl\"\n";
+  }
+  std::filesystem::permissions(submit, std::filesystem::perms::owner_all | std::filesystem::perms::group_read |
+                                           std::filesystem::perms::group_exec | std::filesystem::perms::others_read |
+                                           std::filesystem::perms::others_exec);
+  return submit;
+}
+
+}  // namespace pneuma
