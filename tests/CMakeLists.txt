@@ -16,9 +16,9 @@ function(pneuma_test_folder folder)
   target_compile_definitions(${target} PRIVATE PNEUMA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               PNEUMA_BINARY_DIR="${PROJECT_BINARY_DIR}")
   pneuma_warnings(${target})
-  # Labels: the top folder (models, hardware, runners, ...) and the library's own (protocol, sim, ...).
-  string(REPLACE "/" ";" labels ${folder})
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+  # The label is the folder ("runners/control"): `ctest -L` takes a regular
+  # expression, so -L runners and -L control both select these tests.
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
 endfunction()
 
 # Tests mirror the libraries: each folder links the library it tests.

@@ -69,28 +69,47 @@ void MpcController::PlanNow(const PlantSample& s) { Plan(s); }
 
 void MpcController::Plan(const PlantSample& s) {
   const double start = Seconds();
-  const uint64_t generation = reset_generation_.load();
-  if (generation != planner_generation_) {
-    planner_generation_ = generation;
+  DropStateAfterReset();
+  UpdateDisturbanceEstimate(s);
+  const double t_plan = PrepareHorizon(s);
+  const bool ok = SolveAndPublish(s, t_plan, ShiftedWarmStart(t_plan));
+  if (!ok) {
+    failures_.fetch_add(1);
     have_warm_ = false;
-    have_prediction_ = false;
-    for (auto& b : bias_) b.store(0.0);
-    Policy& slot = policies_.WriteSlot();
-    slot.Clear();
-    policies_.Publish();
   }
-  // Disturbance estimate: innovation of the model's one-step prediction from
-  // the previous plan's state under the command actually sent since then.
+  plans_.fetch_add(1);
+  const double took = Seconds() - start;
+  last_plan_s_.store(took);
+  if (took > problem_.dt) overruns_.fetch_add(1);
+}
+
+void MpcController::DropStateAfterReset() {
+  const uint64_t generation = reset_generation_.load();
+  if (generation == planner_generation_) return;
+  planner_generation_ = generation;
+  have_warm_ = false;
+  have_prediction_ = false;
+  for (auto& b : bias_) b.store(0.0);
+  Policy& slot = policies_.WriteSlot();
+  slot.Clear();
+  policies_.Publish();
+}
+
+void MpcController::UpdateDisturbanceEstimate(const PlantSample& s) {
+  // Innovation of the model's one-step prediction from the previous plan's
+  // state under the command actually sent since then.
   const double gain = settings_.disturbance_gain;
-  if (gain > 0 && have_prediction_ && std::abs(s.t - prediction_t_ - problem_.dt) < 0.5 * problem_.dt) {
-    for (int a = 0; a < n_act_; ++a) last_u_plan_[a] = last_u_[a].load();
-    problem_.dynamics->Step(problem_.View(0), last_x_model_, last_u_plan_, predicted_, *predict_data_);
-    for (int a = 0; a < n_act_; ++a) {
-      if ((s.bad_mask >> a) & 1u) continue;
-      const double innovation = s.p[a] * 1e-6 - bias_[a].load() - predicted_[problem_.pressure_index[a]];
-      if (std::isfinite(innovation)) bias_[a].store(bias_[a].load() + gain * innovation);
-    }
+  if (!(gain > 0 && have_prediction_ && std::abs(s.t - prediction_t_ - problem_.dt) < 0.5 * problem_.dt)) return;
+  for (int a = 0; a < n_act_; ++a) last_u_plan_[a] = last_u_[a].load();
+  problem_.dynamics->Step(problem_.View(0), last_x_model_, last_u_plan_, predicted_, *predict_data_);
+  for (int a = 0; a < n_act_; ++a) {
+    if ((s.bad_mask >> a) & 1u) continue;
+    const double innovation = s.p[a] * 1e-6 - bias_[a].load() - predicted_[problem_.pressure_index[a]];
+    if (std::isfinite(innovation)) bias_[a].store(bias_[a].load() + gain * innovation);
   }
+}
+
+double MpcController::PrepareHorizon(const PlantSample& s) {
   // x0 (model coordinates) from the measurement and the command last sent;
   // inputs held over the horizon.
   for (int a = 0; a < n_act_; ++a) {
@@ -105,7 +124,8 @@ void MpcController::Plan(const PlantSample& s) {
   const double t_plan = ahead ? s.t + problem_.dt : s.t;
   // Receding horizon: reuse the overlapping reference samples, unless the
   // offset-free shift edited them last time.
-  if (gain > 0) problem_.SetStartTime(t_plan, inputs_.data());
+  const bool offset_free = settings_.disturbance_gain > 0;
+  if (offset_free) problem_.SetStartTime(t_plan, inputs_.data());
   else problem_.AdvanceStartTime(t_plan, inputs_.data());
   last_x_model_ = x0_;
   prediction_t_ = s.t;
@@ -118,45 +138,40 @@ void MpcController::Plan(const PlantSample& s) {
     x0_ = x_ahead_;
   }
   problem_.SetInitialState(x0_);
-  if (gain > 0) ShiftReferences();
-  // Warm start: the previous solution shifted by the elapsed whole steps.
-  const Trajectory* warm = nullptr;
-  if (have_warm_) {
-    const int shift = std::max(0, static_cast<int>(std::lround((t_plan - warm_t0_) / problem_.dt)));
-    const int N = problem_.N;
-    if (shift < N) {
-      for (int k = 0; k < N; ++k) warm_.us[k] = warm_.us[std::min(k + shift, N - 1)];
-      warm = &warm_;
-    }
-  }
-  bool ok = false;
+  if (offset_free) ShiftReferences();
+  return t_plan;
+}
+
+const Trajectory* MpcController::ShiftedWarmStart(double t_plan) {
+  // The previous solution shifted by the elapsed whole steps.
+  if (!have_warm_) return nullptr;
+  const int shift = std::max(0, static_cast<int>(std::lround((t_plan - warm_t0_) / problem_.dt)));
+  const int N = problem_.N;
+  if (shift >= N) return nullptr;
+  for (int k = 0; k < N; ++k) warm_.us[k] = warm_.us[std::min(k + shift, N - 1)];
+  return &warm_;
+}
+
+bool MpcController::SolveAndPublish(const PlantSample& s, double t_plan, const Trajectory* warm) {
   try {
     if (fault_.load() == Fault::kThrow) throw std::runtime_error("injected planner fault");
     const SolveResult& r = solver_->Solve(problem_, warm);
     const bool finite = std::isfinite(r.cost) && (fault_.load() != Fault::kNan);
-    ok = finite && (IsSuccess(r.status) || r.status == SolveStatus::kMaxIterations ||
-                    r.status == SolveStatus::kTimeLimit);
+    const bool ok = finite && (IsSuccess(r.status) || r.status == SolveStatus::kMaxIterations ||
+                               r.status == SolveStatus::kTimeLimit);
     last_iterations_.store(r.iterations);
-    if (ok) {
-      for (int k = 0; k < problem_.N; ++k) warm_.us[k] = r.traj.us[k];
-      warm_t0_ = t_plan;
-      have_warm_ = true;
-      Policy& slot = policies_.WriteSlot();
-      slot.Assign(r, problem_.N, t_plan, problem_.dt, s.received_ns);
-      slot.MarkReady(static_cast<uint64_t>(MonoNs()));  // the UDP loop's received_ns clock
-      policies_.Publish();
-    }
+    if (!ok) return false;
+    for (int k = 0; k < problem_.N; ++k) warm_.us[k] = r.traj.us[k];
+    warm_t0_ = t_plan;
+    have_warm_ = true;
+    Policy& slot = policies_.WriteSlot();
+    slot.Assign(r, problem_.N, t_plan, problem_.dt, s.received_ns);
+    slot.MarkReady(static_cast<uint64_t>(MonoNs()));  // the UDP loop's received_ns clock
+    policies_.Publish();
+    return true;
   } catch (const std::exception&) {
-    ok = false;  // the last good policy stays in use until it runs out
+    return false;  // the last good policy stays in use until it runs out
   }
-  if (!ok) {
-    failures_.fetch_add(1);
-    have_warm_ = false;
-  }
-  plans_.fetch_add(1);
-  const double took = Seconds() - start;
-  last_plan_s_.store(took);
-  if (took > problem_.dt) overruns_.fetch_add(1);
 }
 
 ReplyOutcome MpcController::Reply(const PlantSample& s, uint64_t now_ns, double* u) {

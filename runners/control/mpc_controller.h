@@ -71,7 +71,13 @@ class MpcController final : public Controller {
   const SolveResult& last_solve() const { return solver_->last_result(); }
 
  private:
+  // One planner update, in its steps.
   void Plan(const PlantSample& s);
+  void DropStateAfterReset();                       // after Reset(): no warm start, no estimate
+  void UpdateDisturbanceEstimate(const PlantSample& s);
+  double PrepareHorizon(const PlantSample& s);      // x0, inputs, references; returns the plan's t0
+  const Trajectory* ShiftedWarmStart(double t_plan);  // nullptr when none applies
+  bool SolveAndPublish(const PlantSample& s, double t_plan, const Trajectory* warm);
   void ShiftReferences();
   void PlannerLoop();
 
