@@ -80,3 +80,8 @@ set_tests_properties(runners.control_link PROPERTIES LABELS runners TIMEOUT 300)
 add_test(NAME bench.smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_smoke_test.sh $<TARGET_FILE:pneuma>
                                   ${CMAKE_CURRENT_BINARY_DIR}/bench)
 set_tests_properties(bench.smoke PROPERTIES LABELS bench TIMEOUT 600)
+
+# The README's tour runs as shown, its layout table matches the tree, its links resolve (tests/docs/).
+add_test(NAME docs.readme_tour
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/readme_tour_test.sh $<TARGET_FILE:pneuma> ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.readme_tour PROPERTIES LABELS docs TIMEOUT 600)
