@@ -7,7 +7,8 @@
 #      in the background and must bound itself with --duration; the mpc/rig
 #      durations are cut to 2 s. Any non-zero exit fails the test.
 #   2. The layout table (the first table under "## Layout") names only folders
-#      that exist, and names (or names a subfolder of) every top-level folder.
+#      that exist, and names (or names a subfolder of) every top-level folder;
+#      a folder listed only by its subfolders has every subfolder listed.
 #   3. Every relative link of the README points to a file that exists.
 #   4. README.md and docs/*.md cite no document a user does not have.
 # Usage: readme_tour_test.sh PNEUMA_BINARY SOURCE_DIR
@@ -117,6 +118,19 @@ for entry in "$src"/*/; do
     [[ $d == "$top/"* ]] && listed=1
   done
   (( listed )) || fail "top-level folder $top/ is missing from the README's layout table"
+  # A folder the table lists only by its subfolders (hardware/protocol/, ...)
+  # must have each of its subfolders listed: no stale or unlisted room.
+  row_for_top=0
+  for d in "${table_dirs[@]}"; do [[ $d == "$top/" ]] && row_for_top=1; done
+  if (( listed && !row_for_top )); then
+    for sub in "$src/$top"/*/; do
+      [[ -d $sub ]] || continue
+      name="$top/$(basename "$sub")/"
+      found=0
+      for d in "${table_dirs[@]}"; do [[ $d == "$name"* ]] && found=1; done
+      (( found )) || fail "folder $name is missing from the README's layout table"
+    done
+  fi
 done
 
 # --- 3. links -------------------------------------------------------------------
