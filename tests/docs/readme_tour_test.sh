@@ -9,7 +9,8 @@
 #   2. The layout table (the first table under "## Layout") names only folders
 #      that exist, and names (or names a subfolder of) every top-level folder;
 #      a folder listed only by its subfolders has every subfolder listed.
-#   3. Every relative link of the README points to a file that exists.
+#   3. Every relative link of the README points to a file that exists, and
+#      the set-up commands it opens with name scripts that exist.
 #   4. README.md and docs/*.md cite no document a user does not have.
 # Usage: readme_tour_test.sh PNEUMA_BINARY SOURCE_DIR
 set -uo pipefail
@@ -138,6 +139,11 @@ for target in $(grep -oE '\]\([^)#[:space:]]+\)' "$readme" | sed -E 's/^\]\((.*)
   [[ $target == *://* ]] && continue
   [[ -e "$src/$target" ]] || fail "README.md links to $target, which does not exist"
 done
+# The set-up commands the README opens with name scripts that exist.
+for script in $(grep -oE '^bash scripts/[A-Za-z0-9_./-]+' "$readme" | cut -d' ' -f2 | sort -u); do
+  [[ -f "$src/$script" ]] || fail "README.md runs $script, which does not exist"
+done
+grep -qE '^bash scripts/test\.sh' "$readme" || fail "README.md no longer opens with the test command (bash scripts/test.sh)"
 
 # --- 4. no citations of documents a user does not have ----------------------------
 shopt -s nullglob
