@@ -1,9 +1,8 @@
 #pragma once
 // Real-time scheduling for the controller's reply path. On a machine whose
 // cores are busy (the planner on one, a plant or other jobs on the rest) a
-// SCHED_OTHER reply thread waits for a time slice after its STATE arrives:
-// measured on 2 cores with the 40-actuator planner and the simulated rig,
-// reply p99 0.94 ms as SCHED_OTHER against 55 us as SCHED_FIFO. The planner
+// SCHED_OTHER reply thread waits for a time slice after its STATE arrives
+// (the figures are in docs/lab-notes.md). The planner
 // thread keeps the normal policy (it is started before the reply thread is
 // raised, so it does not inherit the real-time class).
 #include <string>

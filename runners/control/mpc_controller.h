@@ -22,22 +22,21 @@ struct MpcSettings {
   double feedback = 0.2;    ///< scale of the local feedback gains (the paper's ~20 %)
   int iterations = 10;      ///< solver iterations per planner update
   /// Relative cost tolerance of a planner update. The solvers' offline
-  /// default (1e-9) over-solves a plan that the next tick replaces: on the
-  /// hand a 1e-6 update stops a confirming forward pass earlier.
+  /// default (1e-9) over-solves a plan that the next tick replaces
+  /// (docs/lab-notes.md, "Figures behind design choices").
   double tolerance = 1e-6;
   double u_safe = -1.0;     ///< safe command (vent) [V]
   /// Offset-free tracking: gain of the per-actuator output-disturbance
   /// estimate b (p_plant = p_model + b) updated from the one-step prediction
   /// error each plan; the planner then tracks p_des - b from p_meas - b.
-  /// 0 disables it (the default: on the simulated rig it changed the sine
-  /// tracking RMSE by < 2 %). [-], per plan
+  /// 0 disables it (the default; docs/lab-notes.md has what it measured). [-], per plan
   double disturbance_gain = 0.0;
   /// Delay compensation: a plan from an answered sample (the asynchronous
   /// planner's case: its policy is first used at the next STATE) starts one
   /// tick later, from the state the model predicts under the command sent
   /// for the sample. Without it the policy's first node assumes a command
-  /// that was never applied; on the simulated hand that one-tick mismatch
-  /// tripled the tracking error of the real-time loop.
+  /// that was never applied, and the one-tick mismatch feeds a pressure
+  /// oscillation (docs/lab-notes.md).
   bool plan_ahead = true;
 };
 

@@ -59,10 +59,8 @@ class CollocationTranscription final : public Transcription {
   Eigen::MatrixXd fxa_, fua_, fxb_, fub_, fxm_, fum_, hr_;
 };
 
-/// ipopt-dircol's defaults: as IpoptOptions but mu_strategy monotone. Measured on
-/// chamber-sine with smooth_abs: adaptive wanders for 200 iterations (dual
-/// infeasibility 0.83 at the end), monotone converges in 53; on the other
-/// chamber problems monotone takes 13-53 iterations against adaptive's 12-110.
+/// ipopt-dircol's defaults: as IpoptOptions but mu_strategy monotone, which
+/// converges where adaptive wanders on the chamber problems (docs/lab-notes.md).
 IpoptOptions CollocationDefaultOptions();
 
 class IpoptCollocation final : public IpoptBackend {
