@@ -17,6 +17,14 @@ option(PNEUMA_FUZZ "Build libFuzzer targets (clang only)" OFF)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PneumaDeps)
 include(GNUInstallDirs)
+# The sanitizer runtimes cannot be loaded into an uninstrumented python3.
+if(pybind11_FOUND AND Python3_Development_FOUND AND NOT (PNEUMA_SANITIZE OR PNEUMA_TSAN OR PNEUMA_FUZZ))
+  set(python_default ON)
+else()
+  set(python_default OFF)
+endif()
+option(PNEUMA_PYTHON "Build the Python module pneuma (pybind11; default ON when pybind11-dev and python3-dev are installed)"
+       ${python_default})
 # Installed libraries find each other (and the CLI finds them) without LD_LIBRARY_PATH.
 set(CMAKE_INSTALL_RPATH "$ORIGIN;$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
@@ -47,6 +55,9 @@ add_subdirectory(problems)
 add_subdirectory(solvers)
 add_subdirectory(hardware)
 add_subdirectory(runners)
+if(PNEUMA_PYTHON)
+  add_subdirectory(runners/python)
+endif()
 
 if(PNEUMA_BUILD_TESTS)
   enable_testing()

@@ -37,3 +37,12 @@ if(PNEUMA_BUILD_TESTS)
   find_package(benchmark QUIET)
   pneuma_require(benchmark_FOUND libbenchmark-dev "Google Benchmark")
 endif()
+
+# The Python module (PNEUMA_PYTHON): Debian's /usr/bin/python3 (the pyenv
+# python3 on PATH has no numpy) and pybind11. Missing ones turn the default
+# off; runners/python/CMakeLists.txt names the package when PNEUMA_PYTHON=ON.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the module is built for")
+endif()
+find_package(Python3 COMPONENTS Interpreter Development QUIET)
+find_package(pybind11 CONFIG QUIET)

@@ -7,7 +7,7 @@ packages=(
   libeigen3-dev coinor-libipopt-dev libsundials-dev libsuitesparse-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
-  python3-matplotlib python3-numpy
+  python3-matplotlib python3-numpy python3-pandas python3-pytest python3-dev pybind11-dev
 )
 missing=()
 for p in "${packages[@]}"; do
