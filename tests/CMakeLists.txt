@@ -80,3 +80,13 @@ set_tests_properties(runners.control_link PROPERTIES LABELS runners TIMEOUT 300)
 add_test(NAME bench.smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_smoke_test.sh $<TARGET_FILE:pneuma>
                                   ${CMAKE_CURRENT_BINARY_DIR}/bench)
 set_tests_properties(bench.smoke PROPERTIES LABELS bench TIMEOUT 600)
+
+# The Python package (PNEUMA_PYTHON): every binding through pytest, against this build's module and CLI.
+# (tests/python/test_wire.py, the wire-protocol client's, is not part of it.)
+if(PNEUMA_PYTHON)
+  add_test(NAME python.bindings
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
+                   --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_wire.py)
+  set_tests_properties(python.bindings PROPERTIES LABELS python TIMEOUT 900
+                       ENVIRONMENT "PNEUMA_BUILD_DIR=${PROJECT_BINARY_DIR};MPLBACKEND=Agg")
+endif()
