@@ -25,12 +25,22 @@ def test_quickstart_runs_and_writes_its_figure(repo, build_dir, tmp_path):
     assert len(rows) == 4, out
 
 
-def test_every_example_runs(repo, build_dir, tmp_path):
+def test_every_other_example_runs(repo, build_dir, tmp_path):
     folder = os.path.join(repo, "examples", "python")
     for name in sorted(os.listdir(folder)):
-        if name.endswith(".py") and name != "quickstart.py":
+        if name.endswith(".py") and name not in ("quickstart.py", "closed_loop.py"):  # tested on their own
             proc = run_example(repo, build_dir, name, tmp_path)
             assert proc.returncode == 0, (name, proc.stderr)
+            for written in re.findall(r"^wrote (.+)$", proc.stdout, flags=re.M):
+                assert os.path.getsize(written) > 10000, (name, written)
+
+
+def test_closed_loop_example_tracks_on_both_plants(repo, build_dir, tmp_path):
+    proc = run_example(repo, build_dir, "closed_loop.py", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rmse = {m.group(1): float(m.group(2)) for m in re.finditer(r"^(\w+)\s+rmse\s+([\d.]+) kPa", proc.stdout, flags=re.M)}
+    assert set(rmse) == {"planning_model", "simulated_rig"}, proc.stdout
+    assert all(v < 100 for v in rmse.values()), rmse
 
 
 def test_docs_show_the_quickstart_exactly(repo):
