@@ -43,6 +43,7 @@ def test_closed_loop_joint_reports_angle_metrics():
     ({"latency": [1]}, TypeError, "latency"),
     ({"solver": "newton"}, ValueError, "valid solvers"),
     ({"iterations": 0}, ValueError, "iterations"),
+    ({"iterations": 2.5}, TypeError, "iterations|incompatible"),
 ])
 def test_bad_closed_loop_arguments_raise(chamber, kwargs, exc, match):
     with pytest.raises(exc, match=match):

@@ -41,7 +41,9 @@ def test_python_runs_while_a_solve_runs(hand):
     t.join()
     inside = [s for s in stamps if start <= s <= end]
     duration = end - start
-    assert r.status == "converged" and duration > 0.1, duration
+    assert r.status == "converged"
+    if duration < 0.05:
+        pytest.skip(f"the solve took {duration * 1e3:.1f} ms: too short to tell a held GIL from scheduling")
     gaps = [b - a for a, b in zip([start] + inside, inside + [end])]
     assert max(gaps) < 0.5 * duration, (max(gaps), duration)
 

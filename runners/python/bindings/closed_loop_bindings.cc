@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <optional>
 
 #include "bindings.h"
 #include "convert.h"
@@ -42,7 +43,7 @@ void AddClosedLoop(py::module_& m) {
   m.def(
       "closed_loop",
       [](const PyProblem& prob, const std::string& solver_name, const std::string& plant_name, double duration_s,
-         double settle_s, py::object latency, py::object iterations) {
+         double settle_s, py::object latency, std::optional<int> iterations) {
         const ProblemConfig& config = prob.config;
         if (!(std::isfinite(duration_s) && duration_s > 0))
           throw py::value_error(fmt::format("duration_s: expected a finite time > 0 s, got {}", duration_s));
@@ -58,8 +59,8 @@ void AddClosedLoop(py::module_& m) {
         o.settle_s = settle_s;
         o.latency = LatencyModel::Parse(LatencyText(latency));
         MpcSettings ms;
-        if (!iterations.is_none()) {
-          ms.iterations = iterations.cast<int>();
+        if (iterations) {
+          ms.iterations = *iterations;
           if (ms.iterations < 1) throw py::value_error(fmt::format("iterations: expected >= 1, got {}", ms.iterations));
         }
         MpcController mpc(config, MakeSolver(solver_name), ms);
