@@ -115,3 +115,14 @@ def test_read_results_drops_a_torn_line_with_a_warning(tmp_path):
 def test_to_dataframe_rejects_non_records():
     with pytest.raises(TypeError, match="records"):
         pneuma.to_dataframe([1, 2])
+
+
+def test_sweep_takes_problem_objects():
+    mine = pneuma.Problem.from_dict({"problem": "joint-1dof", "horizon": {"N": 30}})
+    records = pneuma.sweep({"problems": [mine], "solvers": ["boxddp"], "repeat": 1,
+                            "sweep": {"solver.max_iterations": [3, 50]}})
+    assert sorted(r["grid"]["solver.max_iterations"] for r in records) == [3, 50]
+    assert all(r["problem"] == "joint-1dof" and r["N"] == 30 for r in records)
+    by_iters = {r["grid"]["solver.max_iterations"]: r for r in records}
+    assert by_iters[3]["iterations"] <= 3
+    assert by_iters[50]["cost"] == pytest.approx(pneuma.solve(mine, settings={"max_iterations": 50}).cost, rel=1e-12)
