@@ -3,4 +3,4 @@
 pneuma_library(pneuma_problems EXPORT_NAME problems
   SOURCES ocp.cc stacked.cc reference.cc exogenous.cc tracking_cost.cc chamber_dynamics.cc
           path_constraints.cc problem_config.cc build_problem.cc registry.cc problem_file.cc)
-target_link_libraries(pneuma_problems PUBLIC pneuma_models PRIVATE fmt::fmt yaml-cpp)
+target_link_libraries(pneuma_problems PUBLIC pneuma_models PRIVATE pneuma_yaml fmt::fmt yaml-cpp)

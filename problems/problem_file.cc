@@ -123,6 +123,7 @@
 #include <utility>
 #include <vector>
 
+#include "pneuma/common/yaml_reader.h"
 #include "pneuma/problems/registry.h"
 
 namespace pneuma {
@@ -137,44 +138,34 @@ constexpr int kMaxHorizon = 1000000;   // N above this is a typo, not a study
 // where N = 1000000 with 64 actuators would need gigabytes.
 constexpr std::int64_t kMaxHandNodes = 2000000;
 constexpr int kMaxSubsteps = 100000;
-// No physical value here comes near 1e12 in its key's unit; beyond it the
-// SI conversions, sums and products that sample the references and inputs
-// (t0 + k*dt, kPa -> Pa, area * length) could overflow to inf
+// Numbers above yaml::kMaxNumberMagnitude are refused by the reader: beyond
+// it the SI conversions, sums and products that sample the references and
+// inputs (t0 + k*dt, kPa -> Pa, area * length) could overflow to inf
 // (tests/fuzz/corpus/problem_yaml/regress_inf_*).
-constexpr double kMaxMagnitude = 1e12;
-constexpr std::uintmax_t kMaxFileBytes = 16u << 20;
+constexpr std::uintmax_t kMaxFileBytes = yaml::kMaxFileBytes;
 
 // ---- error context ---------------------------------------------------------
 
-struct Ctx {
-  std::string origin;  ///< names the file in messages
-  fs::path dir;        ///< where relative paths in the file resolve
-  std::string note;    ///< appended to every message
-};
+using yaml::Bound;
+using yaml::EnumName;
+using yaml::EnumTable;
+using yaml::Found;
+using yaml::MapReader;
 
-std::string LineOf(const YAML::Mark& m) { return m.line >= 0 ? fmt::format(" (line {})", m.line + 1) : ""; }
+struct Ctx {
+  yaml::Source src;  ///< names the file in messages (and the note appended to each)
+  fs::path dir;      ///< where relative paths in the file resolve
+};
 
 [[noreturn]] void Fail(const Ctx& c, const std::string& key, const std::string& msg,
                        const YAML::Mark& mark = YAML::Mark::null_mark()) {
-  throw ProblemFileError(
-      fmt::format("{}: {}{}{}{}", c.origin, key.empty() ? "" : key + ": ", msg, LineOf(mark), c.note));
-}
-
-std::string Join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
+  yaml::Fail(c.src, key, msg, mark);
 }
 
 std::string ShippedNames() {
   std::vector<std::string> names;
   for (const auto& p : ShippedProblems()) names.push_back(p.name);
-  return Join(names);
-}
-
-bool IsQuoted(const YAML::Node& n) {
-  const std::string& tag = n.Tag();
-  return tag == "!" || tag == "tag:yaml.org,2002:str";
+  return yaml::Join(names);
 }
 
 std::string Shorten(std::string s) {
@@ -184,156 +175,8 @@ std::string Shorten(std::string s) {
   return s;
 }
 
-/// What a node holds, for "got ..." in messages.
-std::string Found(const YAML::Node& n) {
-  switch (n.Type()) {
-    case YAML::NodeType::Null:
-      return "nothing (null)";
-    case YAML::NodeType::Scalar:
-      return IsQuoted(n) ? fmt::format("the string \"{}\"", Shorten(n.Scalar())) : Shorten(n.Scalar());
-    case YAML::NodeType::Sequence:
-      return "a sequence";
-    case YAML::NodeType::Map:
-      return "a mapping";
-    case YAML::NodeType::Undefined:
-      break;
-  }
-  return "nothing";
-}
-
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diag = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t up = row[j];
-      const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
-                        std::tolower(static_cast<unsigned char>(b[j - 1]));
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (same ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
-// ---- scalars -----------------------------------------------------------------
-
-bool IsDigits(std::string_view s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
-}
-
-/// [-+]?(digits(.digits*)?|.digits)([eE][-+]?digits)?, the YAML 1.2 core float without inf/nan.
-bool IsDecimal(std::string_view s) {
-  if (!s.empty() && (s[0] == '-' || s[0] == '+')) s.remove_prefix(1);
-  const size_t e = s.find_first_of("eE");
-  std::string_view mant = s.substr(0, e);
-  if (e != std::string_view::npos) {
-    std::string_view ex = s.substr(e + 1);
-    if (!ex.empty() && (ex[0] == '-' || ex[0] == '+')) ex.remove_prefix(1);
-    if (!IsDigits(ex)) return false;
-  }
-  const size_t dot = mant.find('.');
-  if (dot == std::string_view::npos) return IsDigits(mant);
-  const std::string_view ip = mant.substr(0, dot), fp = mant.substr(dot + 1);
-  if (ip.empty()) return IsDigits(fp);
-  return IsDigits(ip) && (fp.empty() || IsDigits(fp));
-}
-
-bool IsYamlInfNan(std::string_view s) {
-  if (!s.empty() && (s[0] == '-' || s[0] == '+')) s.remove_prefix(1);
-  return s == ".inf" || s == ".Inf" || s == ".INF" || s == ".nan" || s == ".NaN" || s == ".NAN";
-}
-
-enum class Bound { kAny, kPositive, kNonNegative };
-
-std::string Expectation(Bound b, const char* unit, bool finite) {
-  std::string s = finite ? "a finite number" : "a number";
-  if (b == Bound::kPositive) s += " > 0";
-  if (b == Bound::kNonNegative) s += " >= 0";
-  if (unit && *unit) s += fmt::format(" ({})", unit);
-  return s;
-}
-
-double ParseNumber(const Ctx& c, const std::string& key, const YAML::Node& n, const YAML::Mark& mark, Bound b,
-                   const char* unit) {
-  const auto fail = [&](bool finite) { Fail(c, key, "expected " + Expectation(b, unit, finite) + ", got " + Found(n), mark); };
-  if (!n.IsScalar() || IsQuoted(n)) fail(false);
-  std::string_view s = n.Scalar();
-  if (IsYamlInfNan(s)) fail(true);
-  if (!IsDecimal(s)) fail(false);
-  if (s[0] == '+') s.remove_prefix(1);
-  double v = 0;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (r.ec != std::errc() || r.ptr != s.data() + s.size() || !std::isfinite(v)) fail(true);
-  if (std::abs(v) > kMaxMagnitude)
-    Fail(c, key, fmt::format("expected {} of magnitude at most 1e12, got {}", Expectation(b, unit, true), Found(n)), mark);
-  if ((b == Bound::kPositive && !(v > 0)) || (b == Bound::kNonNegative && !(v >= 0))) fail(false);
-  return v;
-}
-
-int64_t ParseInteger(const Ctx& c, const std::string& key, const YAML::Node& n, const YAML::Mark& mark, int64_t lo,
-                     int64_t hi) {
-  const std::string expect =
-      hi == std::numeric_limits<int64_t>::max() ? fmt::format("an integer >= {}", lo) : fmt::format("an integer in [{}, {}]", lo, hi);
-  const auto fail = [&] { Fail(c, key, "expected " + expect + ", got " + Found(n), mark); };
-  if (!n.IsScalar() || IsQuoted(n)) fail();
-  std::string_view s = n.Scalar();
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  const std::string_view digits = (!s.empty() && s[0] == '-') ? s.substr(1) : s;
-  if (!IsDigits(digits)) fail();
-  int64_t v = 0;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (r.ec != std::errc() || r.ptr != s.data() + s.size() || v < lo || v > hi) fail();
-  return v;
-}
-
-uint64_t ParseSeed(const Ctx& c, const std::string& key, const YAML::Node& n, const YAML::Mark& mark) {
-  const auto fail = [&] { Fail(c, key, "expected an integer in [0, 2^64 - 1], got " + Found(n), mark); };
-  if (!n.IsScalar() || IsQuoted(n)) fail();
-  std::string_view s = n.Scalar();
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  if (!IsDigits(s)) fail();
-  uint64_t v = 0;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (r.ec != std::errc() || r.ptr != s.data() + s.size()) fail();
-  return v;
-}
-
-std::string ParseString(const Ctx& c, const std::string& key, const YAML::Node& n, const YAML::Mark& mark,
-                        const char* what) {
-  if (!n.IsScalar()) Fail(c, key, fmt::format("expected {}, got {}", what, Found(n)), mark);
-  return n.Scalar();
-}
-
-bool ParseBool(const Ctx& c, const std::string& key, const YAML::Node& n, const YAML::Mark& mark) {
-  if (n.IsScalar() && !IsQuoted(n)) {
-    const std::string& s = n.Scalar();
-    if (s == "true" || s == "True" || s == "TRUE") return true;
-    if (s == "false" || s == "False" || s == "FALSE") return false;
-  }
-  Fail(c, key, "expected true or false, got " + Found(n), mark);
-}
-
-template <class E>
-using EnumTable = std::vector<std::pair<const char*, E>>;
-
-template <class E>
-E ParseEnum(const Ctx& c, const std::string& key, const YAML::Node& n, const YAML::Mark& mark, const EnumTable<E>& t) {
-  std::vector<std::string> names;
-  for (const auto& [name, value] : t) {
-    if (n.IsScalar() && n.Scalar() == name) return value;
-    names.push_back(name);
-  }
-  Fail(c, key, fmt::format("expected one of {}, got {}", Join(names), Found(n)), mark);
-}
-
-template <class E>
-const char* EnumName(const EnumTable<E>& t, E value) {
-  for (const auto& [name, v] : t)
-    if (v == value) return name;
-  return "?";
+bool ReadTextFile(const fs::path& path, std::string& text, std::string& why) {
+  return yaml::ReadTextFile(path, text, why, "a problem file is a few kB", kMaxFileBytes);
 }
 
 const EnumTable<ModelKind> kModelKinds = {
@@ -345,220 +188,6 @@ const EnumTable<ReferenceKind> kReferenceKinds = {{"sine", ReferenceKind::kSine}
                                                   {"jump", ReferenceKind::kJump}};
 const EnumTable<Penalty> kPenalties = {{"quadratic", Penalty::kQuadratic}, {"smooth_abs", Penalty::kSmoothAbs}};
 const EnumTable<Integrator> kIntegrators = {{"rk4", Integrator::kRk4}, {"cvodes", Integrator::kCvodes}};
-
-// ---- one mapping ---------------------------------------------------------------
-
-struct Entry {
-  std::string key;
-  YAML::Node value;
-  YAML::Mark mark;  ///< of the key (the value's mark is unreliable for nulls)
-};
-
-/// A mapping checked against its valid keys (unknown and duplicate keys are
-/// errors); typed accessors that leave the target unchanged when a key is absent.
-class MapReader {
- public:
-  MapReader(const Ctx& ctx, std::string prefix, const YAML::Node& node, const YAML::Mark& mark,
-            std::vector<std::string> keys)
-      : ctx_(&ctx), prefix_(std::move(prefix)), mark_(mark) {
-    const std::string where = prefix_.empty() ? "the top level" : prefix_;
-    if (node.IsNull()) return;  // `section:` with nothing under it: no overrides
-    if (!node.IsMap())
-      Fail(ctx, prefix_, fmt::format("expected a mapping with keys {}, got {}", Join(keys), Found(node)), mark);
-    for (auto it = node.begin(); it != node.end(); ++it) {
-      const YAML::Node k = it->first;
-      const YAML::Node value = it->second;
-      if (!k.IsScalar()) Fail(ctx, prefix_, "expected a key name, got " + Found(k) + " as a key", k.Mark());
-      const std::string name = k.Scalar();
-      const std::string full = Key(name);
-      if (std::find(keys.begin(), keys.end(), name) == keys.end()) {
-        std::string hint;
-        size_t best = 3;
-        for (const auto& valid : keys) {
-          const size_t d = EditDistance(name, valid);
-          if (d < best && d < std::min(name.size(), valid.size()))
-            best = d, hint = fmt::format("did you mean '{}'? ", valid);
-        }
-        Fail(ctx, full, fmt::format("unknown key; {}valid keys at {}: {}", hint, where, Join(keys)), k.Mark());
-      }
-      for (const Entry& e : entries_)
-        if (e.key == name)
-          Fail(ctx, full, fmt::format("duplicate key (first given on line {})", e.mark.line + 1), k.Mark());
-      entries_.push_back({name, value, k.Mark()});
-    }
-  }
-
-  std::string Key(const std::string& k) const { return prefix_.empty() ? k : prefix_ + "." + k; }
-  const Entry* Find(const std::string& k) const {
-    for (const Entry& e : entries_)
-      if (e.key == k) return &e;
-    return nullptr;
-  }
-  bool Has(const std::string& k) const { return Find(k) != nullptr; }
-  const Ctx& ctx() const { return *ctx_; }
-  const YAML::Mark& mark() const { return mark_; }
-  [[noreturn]] void FailAt(const std::string& k, const std::string& msg) const {
-    const Entry* e = Find(k);
-    Fail(*ctx_, Key(k), msg, e ? e->mark : mark_);
-  }
-
-  bool Number(const std::string& k, double& out, Bound b = Bound::kAny, const char* unit = "") const {
-    const Entry* e = Find(k);
-    if (e) out = ParseNumber(*ctx_, Key(k), e->value, e->mark, b, unit);
-    return e;
-  }
-  bool Integer(const std::string& k, int& out, int lo, int hi) const {
-    const Entry* e = Find(k);
-    if (e) out = static_cast<int>(ParseInteger(*ctx_, Key(k), e->value, e->mark, lo, hi));
-    return e;
-  }
-  bool Seed(const std::string& k, uint64_t& out) const {
-    const Entry* e = Find(k);
-    if (e) out = ParseSeed(*ctx_, Key(k), e->value, e->mark);
-    return e;
-  }
-  bool String(const std::string& k, std::string& out, const char* what = "a string") const {
-    const Entry* e = Find(k);
-    if (e) out = ParseString(*ctx_, Key(k), e->value, e->mark, what);
-    return e;
-  }
-  bool Bool(const std::string& k, bool& out) const {
-    const Entry* e = Find(k);
-    if (e) out = ParseBool(*ctx_, Key(k), e->value, e->mark);
-    return e;
-  }
-  template <class E>
-  bool Enum(const std::string& k, E& out, const EnumTable<E>& t) const {
-    const Entry* e = Find(k);
-    if (e) out = ParseEnum(*ctx_, Key(k), e->value, e->mark, t);
-    return e;
-  }
-  /// A sequence of finite numbers.
-  bool Numbers(const std::string& k, std::vector<double>& out, const char* unit) const {
-    const Entry* e = Find(k);
-    if (!e) return false;
-    if (!e->value.IsSequence())
-      Fail(*ctx_, Key(k), fmt::format("expected a sequence of numbers ({}), got {}", unit, Found(e->value)), e->mark);
-    std::vector<double> v;
-    for (size_t i = 0; i < e->value.size(); ++i) {
-      const YAML::Node item = e->value[i];
-      const YAML::Mark m = item.Mark().line >= 0 ? item.Mark() : e->mark;
-      v.push_back(ParseNumber(*ctx_, fmt::format("{}[{}]", Key(k), i), item, m, Bound::kAny, unit));
-    }
-    out = std::move(v);
-    return true;
-  }
-  std::optional<MapReader> Sub(const std::string& k, std::vector<std::string> keys) const {
-    const Entry* e = Find(k);
-    if (!e) return std::nullopt;
-    return MapReader(*ctx_, Key(k), e->value, e->mark, std::move(keys));
-  }
-
- private:
-  const Ctx* ctx_;
-  std::string prefix_;
-  YAML::Mark mark_;
-  std::vector<Entry> entries_;
-};
-
-// ---- files -------------------------------------------------------------------------
-
-/// Reads a text file; on failure returns false and the reason.
-bool ReadTextFile(const fs::path& path, std::string& text, std::string& why) {
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (ec || !fs::exists(st)) {
-    why = "no such file";
-    return false;
-  }
-  if (fs::is_directory(st)) {
-    why = "it is a directory, not a file";
-    return false;
-  }
-  if (!fs::is_regular_file(st)) {
-    why = "not a regular file";
-    return false;
-  }
-  const std::uintmax_t size = fs::file_size(path, ec);
-  if (ec) {
-    why = ec.message();
-    return false;
-  }
-  if (size > kMaxFileBytes) {
-    why = fmt::format("file too large ({} bytes; a problem file is a few kB)", size);
-    return false;
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    why = "cannot open it (permission denied?)";
-    return false;
-  }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) {
-    why = "read error";
-    return false;
-  }
-  text = ss.str();
-  return true;
-}
-
-// yaml-cpp 0.7 (Debian 12) YAML::LoadAll never returns on some malformed
-// text, e.g. ",A": a token that starts no node is not consumed, so every
-// further "document" is an empty one at the same place, appended until
-// memory runs out (fixed upstream after 0.7, yaml-cpp pull request 1319;
-// found by fuzz_study_yaml). So the documents are counted with this
-// handler, stopping as soon as one starts where the previous one did, and
-// only the first is built (YAML::Load has no such loop).
-class DocumentStarts final : public YAML::EventHandler {
- public:
-  std::vector<YAML::Mark> starts;
-  void OnDocumentStart(const YAML::Mark& mark) override { starts.push_back(mark); }
-  void OnDocumentEnd() override {}
-  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
-  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
-  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
-  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
-  void OnSequenceEnd() override {}
-  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
-  void OnMapEnd() override {}
-};
-
-[[noreturn]] void FailMalformed(const Ctx& c, const YAML::Mark& mark, const std::string& msg) {
-  throw ProblemFileError(
-      fmt::format("{}: malformed YAML at line {}, column {}: {}{}", c.origin, mark.line + 1, mark.column + 1, msg, c.note));
-}
-
-/// Parses YAML text into its single document; throws ProblemFileError.
-YAML::Node LoadDocument(const Ctx& c, const std::string& text, const char* what) {
-  YAML::Node doc;
-  std::size_t n_docs = 0;
-  try {
-    std::istringstream in(text);
-    YAML::Parser parser(in);
-    DocumentStarts d;
-    while (parser.HandleNextDocument(d)) {
-      const std::size_t n = d.starts.size();
-      if (n >= 2 && d.starts[n - 1].pos == d.starts[n - 2].pos)
-        FailMalformed(c, d.starts[n - 1], "unexpected token (it starts no value)");
-    }
-    n_docs = d.starts.size();
-    if (n_docs == 1) doc = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    FailMalformed(c, e.mark, e.msg);
-  } catch (const YAML::Exception& e) {
-    throw ProblemFileError(fmt::format("{}: malformed YAML: {}{}", c.origin, e.what(), c.note));
-  }
-  if (n_docs > 1)
-    throw ProblemFileError(
-        fmt::format("{}: expected one YAML document, got {} (separated by ---){}", c.origin, n_docs, c.note));
-  if (n_docs == 0 || doc.IsNull())
-    throw ProblemFileError(fmt::format("{}: empty document: expected a mapping of {}{}", c.origin, what, c.note));
-  if (!doc.IsMap())
-    throw ProblemFileError(
-        fmt::format("{}: expected a mapping of {} at the top level, got {}{}", c.origin, what, Found(doc), c.note));
-  return doc;
-}
 
 // ---- sections ----------------------------------------------------------------------
 
@@ -584,15 +213,16 @@ void ReadParamsFile(const MapReader& model, const Ctx& ctx, ParametricParams& p)
   if (path.is_relative() && !ctx.dir.empty()) path = ctx.dir / path;
   std::string text, why;
   if (!ReadTextFile(path, text, why)) model.FailAt("params_file", fmt::format("cannot read '{}': {}", path.string(), why));
-  Ctx pctx{path.string(), path.parent_path(), fmt::format(" [params file named by {}: {}]", ctx.origin, model.Key("params_file"))};
-  const YAML::Node doc = LoadDocument(pctx, text, "parametric constants");
+  const Ctx pctx{{path.string(), fmt::format(" [params file named by {}: {}]", ctx.src.origin, model.Key("params_file"))},
+                 path.parent_path()};
+  const YAML::Node doc = yaml::LoadDocument(pctx.src, text, "parametric constants");
   if (doc.size() == 1 && doc.begin()->first.IsScalar() && doc.begin()->first.Scalar() == "params") {
-    const MapReader top(pctx, "", doc, YAML::Mark::null_mark(), {"params"});
+    const MapReader top(pctx.src, "", doc, YAML::Mark::null_mark(), {"params"});
     ReadParams(*top.Sub("params", kParamKeys), p);
   } else {
     std::vector<std::string> keys = kParamKeys;
     keys.push_back("params");
-    const MapReader flat(pctx, "", doc, YAML::Mark::null_mark(), keys);
+    const MapReader flat(pctx.src, "", doc, YAML::Mark::null_mark(), keys);
     if (flat.Has("params"))
       flat.FailAt("params", "expected either the constants at the top level or all of them under params:, not both");
     ReadParams(flat, p);
@@ -785,8 +415,8 @@ void CheckStructure(const MapReader& top, const Ctx& ctx, const std::string& bas
 
 ProblemConfig Parse(const std::string& text, const Ctx& ctx, const std::string& default_name,
                     const std::string& description_note) {
-  const YAML::Node doc = LoadDocument(ctx, text, "problem keys (problem, model, horizon, ...)");
-  const MapReader top(ctx, "", doc, YAML::Mark::null_mark(),
+  const YAML::Node doc = yaml::LoadDocument(ctx.src, text, "problem keys (problem, model, horizon, ...)");
+  const MapReader top(ctx.src, "", doc, YAML::Mark::null_mark(),
                       {"problem", "name", "description", "model", "supply", "horizon", "x0", "reference", "cost",
                        "bounds", "constraints", "hand"});
   std::string base = kDefaultBase;
@@ -807,7 +437,7 @@ ProblemConfig Parse(const std::string& text, const Ctx& ctx, const std::string& 
   }
   CheckStructure(top, ctx, base, c);
   if (const std::string why = c.Explain(); !why.empty())
-    throw ProblemFileError(fmt::format("{}: {}{}", ctx.origin, why, ctx.note));
+    throw ProblemFileError(fmt::format("{}: {}{}", ctx.src.origin, why, ctx.src.note));
   return c;
 }
 
@@ -818,10 +448,12 @@ ProblemConfig ParseGuarded(const std::string& text, const Ctx& ctx, const std::s
     return Parse(text, ctx, default_name, description_note);
   } catch (const ProblemFileError&) {
     throw;
+  } catch (const yaml::YamlError& e) {  // already names the file
+    throw ProblemFileError(e.what());
   } catch (const YAML::Exception& e) {
-    throw ProblemFileError(fmt::format("{}: invalid YAML: {}", ctx.origin, e.what()));
+    throw ProblemFileError(fmt::format("{}: invalid YAML: {}", ctx.src.origin, e.what()));
   } catch (const std::exception& e) {
-    throw ProblemFileError(fmt::format("{}: {}", ctx.origin, e.what()));
+    throw ProblemFileError(fmt::format("{}: {}", ctx.src.origin, e.what()));
   }
 }
 
@@ -858,7 +490,7 @@ std::string NumList(const std::vector<double>& v) {
 }  // namespace
 
 ProblemConfig ParseProblemYaml(const std::string& text, const std::string& origin, const std::string& base_dir) {
-  return ParseGuarded(text, Ctx{origin, fs::path(base_dir), ""}, "", "");
+  return ParseGuarded(text, Ctx{{origin, ""}, fs::path(base_dir)}, "", "");
 }
 
 ProblemConfig ParseProblemYaml(const std::string& text, const std::string& origin) {
@@ -869,7 +501,7 @@ ProblemConfig LoadProblemFile(const std::string& path) {
   std::string text, why;
   if (!ReadTextFile(path, text, why)) throw ProblemFileError(fmt::format("{}: cannot read the problem file: {}", path, why));
   const fs::path p(path);
-  return ParseGuarded(text, Ctx{path, p.parent_path(), ""}, p.stem().string(),
+  return ParseGuarded(text, Ctx{{path, ""}, p.parent_path()}, p.stem().string(),
                       fmt::format(" (overrides from {})", p.filename().string()));
 }
 

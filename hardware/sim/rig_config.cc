@@ -86,6 +86,8 @@
 #include <utility>
 #include <vector>
 
+#include "pneuma/common/yaml_reader.h"
+
 namespace pneuma {
 
 const char* RigModeName(RigMode mode) { return mode == RigMode::kHand ? "hand" : "chamber"; }
@@ -175,179 +177,40 @@ std::string RigConfig::Explain() const {
 
 namespace {
 
-std::string LineOf(const YAML::Mark& m) { return m.line >= 0 ? fmt::format(" (line {})", m.line + 1) : ""; }
+using yaml::Bound;
+using yaml::MapReader;
 
-[[noreturn]] void Fail(const std::string& origin, const std::string& key, const std::string& msg,
-                       const YAML::Mark& mark = YAML::Mark::null_mark()) {
-  throw std::invalid_argument(fmt::format("{}: {}{}{}", origin, key.empty() ? "" : key + ": ", msg, LineOf(mark)));
+/// tube.length: a length or the words short / long.
+void ReadTubeLength(const MapReader& tube, double& length) {
+  const yaml::Entry* e = tube.Find("length");
+  if (!e) return;
+  if (e->value.IsScalar() && e->value.Scalar() == "short") {
+    length = kShortTubeLength;
+  } else if (e->value.IsScalar() && e->value.Scalar() == "long") {
+    length = kLongTubeLength;
+  } else if (yaml::IsNumber(e->value)) {
+    tube.Number("length", length, Bound::kNonNegative, "m");
+  } else {
+    tube.FailAt("length", "expected a length >= 0 (m) or one of short, long, got " + yaml::Found(e->value));
+  }
 }
 
-bool IsQuoted(const YAML::Node& n) { return n.Tag() == "!" || n.Tag() == "tag:yaml.org,2002:str"; }
+const yaml::EnumTable<RigMode> kModes = {{"hand", RigMode::kHand}, {"chamber", RigMode::kChamber}};
+const yaml::EnumTable<CompressorModel> kCompressors = {{"reservoir", CompressorModel::kReservoir},
+                                                       {"ideal", CompressorModel::kIdeal}};
+const yaml::EnumTable<RigIntegrator> kIntegrators = {{"cvodes", RigIntegrator::kCvodes}, {"rk4", RigIntegrator::kRk4}};
 
-std::string Found(const YAML::Node& n) {
-  switch (n.Type()) {
-    case YAML::NodeType::Null: return "nothing (null)";
-    case YAML::NodeType::Scalar: {
-      std::string s = n.Scalar();
-      if (s.size() > 60) s = s.substr(0, 57) + "...";
-      return IsQuoted(n) ? "the string \"" + s + "\"" : "'" + s + "'";
-    }
-    case YAML::NodeType::Sequence: return "a sequence";
-    case YAML::NodeType::Map: return "a mapping";
-    case YAML::NodeType::Undefined: break;
-  }
-  return "nothing";
-}
-
-std::string Join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
-enum class Bound { kAny, kPositive, kNonNegative };
-
-// A YAML 1.2 core decimal (no inf / nan, no hex): [-+]?(d+(.d*)?|.d+)([eE][-+]?d+)?
-bool IsDecimal(std::string_view s) {
-  auto digits = [](std::string_view d) {
-    return !d.empty() && std::all_of(d.begin(), d.end(), [](char c) { return c >= '0' && c <= '9'; });
-  };
-  if (!s.empty() && (s[0] == '-' || s[0] == '+')) s.remove_prefix(1);
-  const std::size_t e = s.find_first_of("eE");
-  const std::string_view mant = s.substr(0, e);
-  if (e != std::string_view::npos) {
-    std::string_view ex = s.substr(e + 1);
-    if (!ex.empty() && (ex[0] == '-' || ex[0] == '+')) ex.remove_prefix(1);
-    if (!digits(ex)) return false;
-  }
-  const std::size_t dot = mant.find('.');
-  if (dot == std::string_view::npos) return digits(mant);
-  const std::string_view ip = mant.substr(0, dot), fp = mant.substr(dot + 1);
-  if (ip.empty()) return digits(fp);
-  return digits(ip) && (fp.empty() || digits(fp));
-}
-
-struct Entry {
-  std::string key;
-  YAML::Node value;
-  YAML::Mark mark;
-};
-
-/// One mapping checked against its valid keys, with typed readers that leave
-/// the target alone when the key is absent.
-class Section {
- public:
-  Section(const std::string& origin, std::string prefix, const YAML::Node& node, const YAML::Mark& mark,
-          std::vector<std::string> keys)
-      : origin_(origin), prefix_(std::move(prefix)) {
-    if (node.IsNull()) return;  // `section:` with nothing under it
-    if (!node.IsMap())
-      Fail(origin_, prefix_, fmt::format("expected a mapping with keys {}, got {}", Join(keys), Found(node)), mark);
-    for (auto it = node.begin(); it != node.end(); ++it) {
-      const YAML::Node k = it->first;
-      if (!k.IsScalar()) Fail(origin_, prefix_, "expected a key name, got " + Found(k), k.Mark());
-      const std::string name = k.Scalar();
-      if (std::find(keys.begin(), keys.end(), name) == keys.end())
-        Fail(origin_, Key(name),
-             fmt::format("unknown key; valid keys at {}: {}", prefix_.empty() ? "the top level" : prefix_, Join(keys)),
-             k.Mark());
-      for (const Entry& e : entries_)
-        if (e.key == name)
-          Fail(origin_, Key(name), fmt::format("duplicate key (first on line {})", e.mark.line + 1), k.Mark());
-      entries_.push_back({name, it->second, k.Mark()});
-    }
-  }
-
-  std::string Key(const std::string& k) const { return prefix_.empty() ? k : prefix_ + "." + k; }
-  const Entry* Find(const std::string& k) const {
-    for (const Entry& e : entries_)
-      if (e.key == k) return &e;
-    return nullptr;
-  }
-
-  /// A nested section (absent: an empty one).
-  Section Sub(const std::string& k, std::vector<std::string> keys) const {
-    const Entry* e = Find(k);
-    if (!e) return Section(origin_, Key(k), YAML::Node(YAML::NodeType::Null), YAML::Mark::null_mark(), std::move(keys));
-    return Section(origin_, Key(k), e->value, e->mark, std::move(keys));
-  }
-
-  void Number(const std::string& k, double& out, Bound b, const char* unit) const {
-    const Entry* e = Find(k);
-    if (!e) return;
-    std::string expect = "a finite number";
-    if (b == Bound::kPositive) expect += " > 0";
-    if (b == Bound::kNonNegative) expect += " >= 0";
-    if (*unit) expect += fmt::format(" [{}]", unit);
-    const auto fail = [&] { Fail(origin_, Key(k), "expected " + expect + ", got " + Found(e->value), e->mark); };
-    if (!e->value.IsScalar() || IsQuoted(e->value)) fail();
-    std::string_view s = e->value.Scalar();
-    if (!IsDecimal(s)) fail();
-    if (s[0] == '+') s.remove_prefix(1);
-    double v = 0;
-    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (r.ec != std::errc() || r.ptr != s.data() + s.size() || !std::isfinite(v)) fail();
-    if ((b == Bound::kPositive && !(v > 0)) || (b == Bound::kNonNegative && !(v >= 0))) fail();
-    out = v;
-  }
-
-  template <class I>
-  void Integer(const std::string& k, I& out, std::int64_t lo, std::uint64_t hi) const {
-    const Entry* e = Find(k);
-    if (!e) return;
-    const auto fail = [&] {
-      Fail(origin_, Key(k), fmt::format("expected an integer in [{}, {}], got {}", lo, hi, Found(e->value)), e->mark);
-    };
-    if (!e->value.IsScalar() || IsQuoted(e->value)) fail();
-    std::string_view s = e->value.Scalar();
-    if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-    if (s.empty() || !std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; })) fail();
-    std::uint64_t v = 0;
-    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (r.ec != std::errc() || r.ptr != s.data() + s.size()) fail();
-    if (static_cast<std::int64_t>(lo) > 0 && v < static_cast<std::uint64_t>(lo)) fail();
-    if (v > hi) fail();
-    out = static_cast<I>(v);
-  }
-
-  /// A word from `names` (index returned through out), or, when allow_number,
-  /// returns false so the caller reads a number instead.
-  bool Word(const std::string& k, const std::vector<std::string>& names, int& out, bool allow_number = false,
-            const char* number_expect = "") const {
-    const Entry* e = Find(k);
-    if (!e) return false;
-    if (e->value.IsScalar()) {
-      for (std::size_t i = 0; i < names.size(); ++i)
-        if (e->value.Scalar() == names[i]) {
-          out = static_cast<int>(i);
-          return true;
-        }
-      if (allow_number && !IsQuoted(e->value) && IsDecimal(e->value.Scalar())) return false;
-    }
-    Fail(origin_, Key(k),
-         fmt::format("expected {}{}, got {}", allow_number ? std::string(number_expect) + " or one of " : "one of ",
-                     Join(names), Found(e->value)),
-         e->mark);
-  }
-
- private:
-  std::string origin_;
-  std::string prefix_;
-  std::vector<Entry> entries_;
-};
-
-RigConfig FromNode(const YAML::Node& root, const std::string& origin, RigConfig c) {
-  const Section top(origin, "", root, YAML::Mark::null_mark(),
+RigConfig FromNode(const YAML::Node& root, const yaml::Source& src, RigConfig c) {
+  const MapReader top(src, "", root, YAML::Mark::null_mark(),
                     {"n_act", "rate_hz", "seed", "mode", "p_room", "valve", "muscle", "chamber", "tube", "joint",
                      "load", "sensors", "compressor", "integrator"});
   top.Integer("n_act", c.n_act, 1, 64);
   top.Number("rate_hz", c.rate_hz, Bound::kPositive, "Hz");
-  top.Integer("seed", c.seed, 0, std::numeric_limits<std::uint64_t>::max());
-  int word = 0;
-  if (top.Word("mode", {"hand", "chamber"}, word)) c.mode = word == 0 ? RigMode::kHand : RigMode::kChamber;
+  top.Seed("seed", c.seed);
+  top.Enum("mode", c.mode, kModes);
   top.Number("p_room", c.p_room, Bound::kPositive, "Pa");
 
-  const Section valve = top.Sub("valve", {"a_max", "a_leak", "k", "u0", "u_min", "u_max", "spool_hz",
+  const MapReader valve = top.SubOrEmpty("valve", {"a_max", "a_leak", "k", "u0", "u_min", "u_max", "spool_hz",
                                           "spool_damping", "noise_std", "noise_width"});
   valve.Number("a_max", c.valve.a_max, Bound::kPositive, "m^2");
   valve.Number("a_leak", c.valve.a_leak, Bound::kPositive, "m^2");
@@ -360,17 +223,14 @@ RigConfig FromNode(const YAML::Node& root, const std::string& origin, RigConfig 
   valve.Number("noise_std", c.spool_noise_std, Bound::kNonNegative, "V");
   valve.Number("noise_width", c.spool_noise_width, Bound::kPositive, "V");
 
-  top.Sub("muscle", {"a_seal"}).Number("a_seal", c.muscle_a_seal, Bound::kNonNegative, "m^2");
-  top.Sub("chamber", {"volume"}).Number("volume", c.chamber_volume, Bound::kPositive, "m^3");
+  top.SubOrEmpty("muscle", {"a_seal"}).Number("a_seal", c.muscle_a_seal, Bound::kNonNegative, "m^2");
+  top.SubOrEmpty("chamber", {"volume"}).Number("volume", c.chamber_volume, Bound::kPositive, "m^3");
 
-  const Section tube = top.Sub("tube", {"length", "inner_diameter"});
-  if (tube.Word("length", {"short", "long"}, word, true, "a length >= 0 [m]"))
-    c.tube_length = word == 0 ? kShortTubeLength : kLongTubeLength;
-  else
-    tube.Number("length", c.tube_length, Bound::kNonNegative, "m");
+  const MapReader tube = top.SubOrEmpty("tube", {"length", "inner_diameter"});
+  ReadTubeLength(tube, c.tube_length);
   tube.Number("inner_diameter", c.tube_inner_diameter, Bound::kPositive, "m");
 
-  const Section joint = top.Sub("joint", {"area", "r_p", "l_mid", "v_dead", "inertia", "b_j", "k_j", "th_max",
+  const MapReader joint = top.SubOrEmpty("joint", {"area", "r_p", "l_mid", "v_dead", "inertia", "b_j", "k_j", "th_max",
                                           "stop_stiffness", "stop_damping"});
   joint.Number("area", c.joint.area, Bound::kPositive, "m^2");
   joint.Number("r_p", c.joint.r_p, Bound::kPositive, "m");
@@ -383,77 +243,60 @@ RigConfig FromNode(const YAML::Node& root, const std::string& origin, RigConfig 
   joint.Number("stop_stiffness", c.stop_stiffness, Bound::kNonNegative, "N m/rad");
   joint.Number("stop_damping", c.stop_damping, Bound::kNonNegative, "N m s/rad");
 
-  const Section load = top.Sub("load", {"inertia", "stiffness", "disturbance_std", "disturbance_tau"});
+  const MapReader load = top.SubOrEmpty("load", {"inertia", "stiffness", "disturbance_std", "disturbance_tau"});
   load.Number("inertia", c.load_inertia, Bound::kNonNegative, "kg m^2");
   load.Number("stiffness", c.load_stiffness, Bound::kNonNegative, "N m/rad");
   load.Number("disturbance_std", c.disturbance_std, Bound::kNonNegative, "N m");
   load.Number("disturbance_tau", c.disturbance_tau, Bound::kPositive, "s");
 
-  const Section sensors =
-      top.Sub("sensors", {"pressure_noise_std", "pressure_cutoff_hz", "length_resolution", "stale_probability"});
+  const MapReader sensors =
+      top.SubOrEmpty("sensors", {"pressure_noise_std", "pressure_cutoff_hz", "length_resolution", "stale_probability"});
   sensors.Number("pressure_noise_std", c.pressure_noise_std, Bound::kNonNegative, "Pa");
   sensors.Number("pressure_cutoff_hz", c.pressure_cutoff_hz, Bound::kPositive, "Hz");
   sensors.Number("length_resolution", c.length_resolution, Bound::kNonNegative, "m");
   sensors.Number("stale_probability", c.stale_probability, Bound::kNonNegative, "-");
 
-  const Section comp =
-      top.Sub("compressor", {"model", "p_nominal", "reservoir_volume", "p_on", "p_off", "pump_mass_flow"});
-  if (comp.Word("model", {"reservoir", "ideal"}, word))
-    c.compressor = word == 0 ? CompressorModel::kReservoir : CompressorModel::kIdeal;
+  const MapReader comp =
+      top.SubOrEmpty("compressor", {"model", "p_nominal", "reservoir_volume", "p_on", "p_off", "pump_mass_flow"});
+  comp.Enum("model", c.compressor, kCompressors);
   comp.Number("p_nominal", c.p_nominal, Bound::kPositive, "Pa");
   comp.Number("reservoir_volume", c.reservoir_volume, Bound::kPositive, "m^3");
   comp.Number("p_on", c.p_on, Bound::kPositive, "Pa");
   comp.Number("p_off", c.p_off, Bound::kPositive, "Pa");
   comp.Number("pump_mass_flow", c.pump_mass_flow, Bound::kNonNegative, "kg/s");
 
-  const Section integ = top.Sub("integrator", {"method", "rtol", "rk4_substeps"});
-  if (integ.Word("method", {"cvodes", "rk4"}, word))
-    c.integrator = word == 0 ? RigIntegrator::kCvodes : RigIntegrator::kRk4;
+  const MapReader integ = top.SubOrEmpty("integrator", {"method", "rtol", "rk4_substeps"});
+  integ.Enum("method", c.integrator, kIntegrators);
   integ.Number("rtol", c.rtol, Bound::kPositive, "-");
   integ.Integer("rk4_substeps", c.rk4_substeps, 1, 1000000);
 
-  if (auto why = c.Explain(); !why.empty()) Fail(origin, "", why);
+  if (auto why = c.Explain(); !why.empty()) yaml::Fail(src, "", why);
   return c;
 }
 
 }  // namespace
 
 RigConfig ParseRigConfig(const std::string& yaml_text, const std::string& origin, const RigConfig& base) {
-  std::vector<YAML::Node> docs;
-  try {
-    // Load, not LoadAll: yaml-cpp 0.7's LoadAll never returns on text such as
-    // ",A" (found by fuzz_study_yaml); a second document is then not detected.
-    docs.push_back(YAML::Load(yaml_text));
-  } catch (const YAML::ParserException& e) {
-    throw std::invalid_argument(
-        fmt::format("{}: malformed YAML at line {}, column {}: {}", origin, e.mark.line + 1, e.mark.column + 1, e.msg));
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("{}: malformed YAML: {}", origin, e.what()));
-  }
-  if (docs.size() > 1) throw std::invalid_argument(fmt::format("{}: expected one YAML document, got {}", origin, docs.size()));
-  if (docs.empty() || docs[0].IsNull()) {  // an empty file (blank or comments only): all defaults
+  const yaml::Source src{origin, ""};
+  const YAML::Node doc = yaml::LoadDocument(src, yaml_text, "rig settings", /*allow_empty=*/true);
+  if (doc.IsNull()) {  // an empty file (blank or comments only): all defaults
     std::istringstream lines(yaml_text);
     for (std::string line; std::getline(lines, line);) {
       const auto first = line.find_first_not_of(" \t\r");
       if (first == std::string::npos || line[first] == '#' || line.compare(first, 3, "---") == 0) continue;
-      throw std::invalid_argument(
-          fmt::format("{}: expected a mapping of rig settings at the top level, got text that is no YAML value", origin));
+      yaml::Fail(src, "", "expected a mapping of rig settings at the top level, got text that is no YAML value");
     }
-    if (auto why = base.Explain(); !why.empty()) Fail(origin, "", why);
+    if (auto why = base.Explain(); !why.empty()) yaml::Fail(src, "", why);
     return base;
   }
-  if (!docs[0].IsMap())
-    throw std::invalid_argument(
-        fmt::format("{}: expected a mapping of rig settings at the top level, got {}", origin, Found(docs[0])));
-  return FromNode(docs[0], origin, base);
+  return FromNode(doc, src, base);
 }
 
 RigConfig LoadRigConfig(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(fmt::format("{}: cannot open the rig config file", path));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return ParseRigConfig(text.str(), path);
+  std::string text, why;
+  if (!yaml::ReadTextFile(path, text, why, "a rig config is a few kB"))
+    throw yaml::YamlError(fmt::format("{}: cannot read the rig config file: {}", path, why));
+  return ParseRigConfig(text, path);
 }
 
 }  // namespace pneuma

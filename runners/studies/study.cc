@@ -4,17 +4,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
-#include <fstream>
 #include <memory>
-#include <set>
-#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
+#include "pneuma/common/yaml_reader.h"
 #include "pneuma/problems/build_problem.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/problems/registry.h"
-#include "pneuma/common/yaml_fields.h"
 #include "pneuma/solvers/registry.h"
 
 namespace pneuma {
@@ -39,103 +36,63 @@ void AddStudyProblem(StudySpec& spec, const std::string& name_or_file) {
 
 namespace {
 
-using yaml_fields::As;
-using yaml_fields::Fail;
+using yaml::MapReader;
 
-std::vector<std::string> StringList(const YAML::Node& n, const std::string& file, const std::string& key) {
-  if (!n.IsSequence()) Fail(file, key, "expected a list of names");
-  std::vector<std::string> out;
-  for (const auto& item : n) {
-    if (!item.IsScalar()) Fail(file, key, "expected a list of names");
-    out.push_back(item.Scalar());
-  }
-  if (out.empty()) Fail(file, key, "expected at least one entry");
-  return out;
-}
-
-std::unique_ptr<Solver> MakeSolverFor(const std::string& name, const std::string& file, const std::string& key) {
+std::unique_ptr<Solver> MakeSolverFor(const MapReader& r, const std::string& name, const std::string& key) {
   try {
     return MakeSolver(name);
   } catch (const std::invalid_argument& e) {
-    Fail(file, key, e.what());  // "unknown solver 'x'; valid solvers: ..."
+    r.FailAt(key, e.what());  // "unknown solver 'x'; valid solvers: ..."
+  }
+}
+
+void ReadSettings(const MapReader& settings, StudySpec& spec) {
+  for (const yaml::Entry& s : settings.entries()) {
+    auto probe = MakeSolverFor(settings, s.key, s.key);
+    const auto kv = settings.SubAnyKeys(s.key, "setting names as keys ({key: value})");
+    for (const yaml::Entry& k : kv->entries()) {
+      std::string v;
+      kv->String(k.key, v, "a scalar value");
+      try {
+        probe->Set(k.key, v);
+      } catch (const std::exception& e) {
+        kv->FailAt(k.key, e.what());
+      }
+      spec.settings[s.key][k.key] = v;
+    }
   }
 }
 
 }  // namespace
 
+std::string ReadStudyText(const std::string& path) {
+  std::string text, why;
+  if (!yaml::ReadTextFile(path, text, why, "a study file is a few kB"))
+    throw yaml::YamlError(fmt::format("{}: cannot read the study file: {}", path, why));
+  return text;
+}
+
 StudySpec LoadStudyFile(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw std::invalid_argument(fmt::format("{}: cannot read the study file (no such file)", path));
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  if (in) text << in.rdbuf();
-  if (!in || in.bad()) throw std::invalid_argument(fmt::format("{}: cannot read the study file", path));
-  return ParseStudyYaml(text.str(), path, std::filesystem::path(path).parent_path().string());
+  return ParseStudyYaml(ReadStudyText(path), path, std::filesystem::path(path).parent_path().string());
 }
 
 StudySpec ParseStudyYaml(const std::string& text, const std::string& path, const std::string& base_dir) {
-  YAML::Node root;
-  try {
-    // Load, not LoadAll: yaml-cpp 0.7's LoadAll never returns on text such as
-    // ",A" (found by fuzz_study_yaml; see LoadDocument in problem_file.cc).
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("{}: malformed YAML: {}", path, e.what()));
-  }
-  if (!root.IsMap()) Fail(path, "(top level)", "expected a mapping with problems, solvers, repeat, rule, settings");
+  const yaml::Source src{path, ""};
+  const YAML::Node doc = yaml::LoadDocument(src, text, "study keys (problems, solvers, repeat, ...)");
+  const MapReader top(src, "", doc, YAML::Mark::null_mark(), kStudyFileKeys);
   StudySpec spec;
   spec.origin = path;
   const std::filesystem::path dir(base_dir);
-  static const std::set<std::string> kKeys = {"name",     "problems", "solvers", "repeat",     "rule",
-                                              "settings", "sweep",    "modes",   "closed_loop"};
-  std::set<std::string> seen;
-  for (const auto& kv : root) {
-    if (!kv.first.IsScalar()) Fail(path, "(top level)", "expected key names, got a sequence or mapping as a key");
-    const std::string key = kv.first.Scalar();
-    if (!kKeys.count(key)) Fail(path, key, "unknown key; valid: name, problems, solvers, repeat, rule, settings, sweep, modes, closed_loop");
-    if (!seen.insert(key).second) Fail(path, key, "duplicate key");
-  }
-  try {
-    if (root["name"]) spec.name = As<std::string>(root["name"], path, "name", "a string");
-    if (root["problems"]) {
-      for (const auto& name : StringList(root["problems"], path, "problems")) {
-        if (IsShippedProblem(name)) AddStudyProblem(spec, name);
-        else AddStudyProblem(spec, (dir / name).string());
-      }
-    }
-    if (root["solvers"]) {
-      spec.solvers = StringList(root["solvers"], path, "solvers");
-      for (const auto& s : spec.solvers) MakeSolverFor(s, path, "solvers");  // throws listing the valid names
-    }
-    if (root["repeat"]) {
-      const char* what = "an integer in [1, 1000]";
-      spec.repeat = As<int>(root["repeat"], path, "repeat", what);
-      if (spec.repeat < 1 || spec.repeat > kMaxStudyRepeat)
-        Fail(path, "repeat", fmt::format("expected {}, got {}", what, spec.repeat));
-    }
-    if (root["rule"]) spec.rule = As<std::string>(root["rule"], path, "rule", "best-cost or realtime:MS");
-    if (root["settings"]) {
-      if (!root["settings"].IsMap()) Fail(path, "settings", "expected {solver: {key: value}}");
-      for (const auto& s : root["settings"]) {
-        const std::string solver = As<std::string>(s.first, path, "settings", "a solver name as the key");
-        auto probe = MakeSolverFor(solver, path, "settings." + solver);
-        if (!s.second.IsMap()) Fail(path, "settings." + solver, "expected {key: value}");
-        for (const auto& kv : s.second) {
-          const std::string k = As<std::string>(kv.first, path, "settings." + solver, "a setting name as the key");
-          const std::string v = As<std::string>(kv.second, path, "settings." + solver + "." + k, "a scalar value");
-          try {
-            probe->Set(k, v);
-          } catch (const std::exception& e) {
-            Fail(path, "settings." + solver + "." + k, e.what());
-          }
-          spec.settings[solver][k] = v;
-        }
-      }
-    }
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("{}: {}", path, e.what()));
-  }
+  top.String("name", spec.name);
+  std::vector<std::string> problems;
+  if (top.Strings("problems", problems, "shipped problem names or problem files"))
+    for (const auto& name : problems) AddStudyProblem(spec, IsShippedProblem(name) ? name : (dir / name).string());
+  if (top.Strings("solvers", spec.solvers, "solver names"))
+    for (const auto& s : spec.solvers) MakeSolverFor(top, s, "solvers");  // throws listing the valid names
+  top.Integer("repeat", spec.repeat, 1, kMaxStudyRepeat);
+  top.String("rule", spec.rule, "best-cost or realtime:MS");
+  if (const auto settings = top.SubAnyKeys("settings", "solver names as keys ({solver: {key: value}})"))
+    ReadSettings(*settings, spec);
   return spec;
 }
 

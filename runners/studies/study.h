@@ -40,6 +40,13 @@ struct StudyEntry {
 /// solve; the entries are enumerated in memory).
 inline constexpr int kMaxStudyRepeat = 1000;
 
+/// The top-level keys of a study file (a sweep file adds sweep, modes, closed_loop).
+inline const std::vector<std::string> kStudyFileKeys = {"name",     "problems", "solvers", "repeat",     "rule",
+                                                        "settings", "sweep",    "modes",   "closed_loop"};
+
+/// The text of a study or sweep file: a regular file of at most 16 MiB, else
+/// std::invalid_argument naming the file and why.
+std::string ReadStudyText(const std::string& path);
 /// Reads a study file. Keys: name, problems (list of shipped names or problem
 /// files relative to the study file), solvers (list), repeat (1..1000), rule,
 /// settings ({solver: {key: value}}). Throws std::invalid_argument naming the

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "pneuma/common/yaml_reader.h"
 #include "pneuma/hardware/sim/rig_config.h"
 #include "pneuma/problems/build_problem.h"
 #include "pneuma/problems/problem_file.h"
@@ -16,14 +17,13 @@
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/rig_plant.h"
 #include "pneuma/runners/studies/result_io.h"
-#include "pneuma/common/yaml_fields.h"
 #include "pneuma/solvers/registry.h"
 
 namespace pneuma {
 namespace {
 
-using yaml_fields::As;
-using yaml_fields::Fail;
+using yaml::Bound;
+using yaml::MapReader;
 
 // More grid entries than this is a typo, not a study (each is a solve).
 constexpr double kMaxSweepEntries = 1e6;
@@ -116,62 +116,64 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   return j;
 }
 
+void ReadAxes(const MapReader& top, SweepSpec& spec) {
+  const auto sweep = top.SubAnyKeys("sweep", "problem-file keys or solver.KEY as keys ({key: [values...]})");
+  if (!sweep || sweep->entries().empty())
+    top.FailAt("sweep", "expected a non-empty mapping {key: [values...]} (an empty grid has nothing to run)");
+  for (const yaml::Entry& e : sweep->entries()) {
+    SweepAxis axis;
+    axis.key = e.key;
+    sweep->Strings(e.key, axis.values, "scalar values");
+    spec.axes.push_back(std::move(axis));
+  }
+}
+
+void ReadModes(const MapReader& top, SweepSpec& spec) {
+  if (!top.Strings("modes", spec.modes, "modes (open_loop, closed_loop)")) return;
+  for (const auto& m : spec.modes)
+    if (m != "open_loop" && m != "closed_loop")
+      top.FailAt("modes", fmt::format("expected open_loop or closed_loop, got '{}'", m));
+}
+
+void ReadClosedLoop(const MapReader& top, SweepSpec& spec) {
+  const auto cl = top.Sub("closed_loop", {"duration_s", "settle_s", "latency", "plant"});
+  if (!cl) return;
+  cl->Number("duration_s", spec.duration_s, Bound::kPositive, "s");
+  cl->Number("settle_s", spec.settle_s, Bound::kNonNegative, "s");
+  cl->String("latency", spec.latency, "measured, 0 or a number of ms");
+  cl->String("plant", spec.plant, "rig or model");
+  if (!(spec.settle_s < spec.duration_s))
+    cl->FailAt("settle_s", fmt::format("expected 0 <= settle_s < duration_s ({} s), got {}", spec.duration_s, spec.settle_s));
+  if (spec.plant != "rig" && spec.plant != "model")
+    cl->FailAt("plant", fmt::format("expected rig or model, got '{}'", spec.plant));
+  try {
+    LatencyModel::Parse(spec.latency);
+  } catch (const std::invalid_argument& e) {
+    cl->FailAt("latency", e.what());
+  }
+}
+
 }  // namespace
 
 SweepSpec LoadSweepFile(const std::string& path) {
   SweepSpec spec;
   spec.origin = path;
-  spec.study = LoadStudyFile(path);
-  YAML::Node root = YAML::LoadFile(path);
-  const YAML::Node sweep = root["sweep"];
-  if (!sweep || !sweep.IsMap() || sweep.size() == 0)
-    Fail(path, "sweep", "expected a non-empty mapping {key: [values...]} (an empty grid has nothing to run)");
-  for (const auto& kv : sweep) {
-    SweepAxis axis;
-    axis.key = As<std::string>(kv.first, path, "sweep", "a key name");
-    if (!kv.second.IsSequence() || kv.second.size() == 0)
-      Fail(path, "sweep." + axis.key, "expected a non-empty list of values");
-    for (const auto& v : kv.second) {
-      if (!v.IsScalar()) Fail(path, "sweep." + axis.key, "expected scalar values");
-      axis.values.push_back(v.Scalar());
-    }
-    spec.axes.push_back(std::move(axis));
-  }
-  if (const YAML::Node modes = root["modes"]) {
-    spec.modes.clear();
-    if (!modes.IsSequence() || modes.size() == 0) Fail(path, "modes", "expected a list of open_loop / closed_loop");
-    for (const auto& m : modes) {
-      const std::string s = As<std::string>(m, path, "modes", "open_loop or closed_loop");
-      if (s != "open_loop" && s != "closed_loop") Fail(path, "modes", fmt::format("expected open_loop or closed_loop, got '{}'", s));
-      spec.modes.push_back(s);
-    }
-  }
-  if (const YAML::Node cl = root["closed_loop"]) {
-    if (!cl.IsMap()) Fail(path, "closed_loop", "expected {duration_s, settle_s, latency, plant}");
-    for (const auto& kv : cl) {
-      const std::string k = As<std::string>(kv.first, path, "closed_loop", "a key name");
-      const std::string key = "closed_loop." + k;
-      if (k == "duration_s") spec.duration_s = As<double>(kv.second, path, key, "a number of seconds");
-      else if (k == "settle_s") spec.settle_s = As<double>(kv.second, path, key, "a number of seconds");
-      else if (k == "latency") spec.latency = As<std::string>(kv.second, path, key, "measured, 0 or a number of ms");
-      else if (k == "plant") spec.plant = As<std::string>(kv.second, path, key, "rig or model");
-      else Fail(path, "closed_loop." + k, "unknown key; valid: duration_s, settle_s, latency, plant");
-    }
-    if (!(spec.duration_s > 0 && std::isfinite(spec.duration_s)))
-      Fail(path, "closed_loop.duration_s", fmt::format("expected a finite time > 0 s, got {}", spec.duration_s));
-    if (!(spec.settle_s >= 0 && spec.settle_s < spec.duration_s))
-      Fail(path, "closed_loop.settle_s", fmt::format("expected 0 <= settle_s < duration_s ({} s), got {}", spec.duration_s,
-                                                     spec.settle_s));
-    if (spec.plant != "rig" && spec.plant != "model") Fail(path, "closed_loop.plant", "expected rig or model");
-    LatencyModel::Parse(spec.latency);
-  }
-  if (spec.study.problems.empty()) Fail(path, "problems", "expected at least one problem");
-  if (spec.study.solvers.empty()) Fail(path, "solvers", "expected at least one solver");
+  const std::string text = ReadStudyText(path);
+  spec.study = ParseStudyYaml(text, path, std::filesystem::path(path).parent_path().string());
+  // The study keys are checked by ParseStudyYaml; this reads the sweep's own.
+  const yaml::Source src{path, ""};
+  const MapReader top(src, "", yaml::LoadDocument(src, text, "study keys"), YAML::Mark::null_mark(), kStudyFileKeys);
+  ReadAxes(top, spec);
+  ReadModes(top, spec);
+  ReadClosedLoop(top, spec);
+  const auto Fail = [&](const char* key, const std::string& msg) { yaml::Fail(src, key, msg); };
+  if (spec.study.problems.empty()) Fail("problems", "expected at least one problem");
+  if (spec.study.solvers.empty()) Fail("solvers", "expected at least one solver");
   double entries = static_cast<double>(spec.study.problems.size() * spec.study.solvers.size() * spec.modes.size()) *
                    spec.study.repeat;
   for (const auto& a : spec.axes) entries *= static_cast<double>(a.values.size());
   if (entries > kMaxSweepEntries)
-    Fail(path, "sweep", fmt::format("the grid has {:.3g} entries (problems x solvers x modes x repeat x every axis); "
+    Fail("sweep", fmt::format("the grid has {:.3g} entries (problems x solvers x modes x repeat x every axis); "
                                     "expected at most {:.0f}", entries, kMaxSweepEntries));
   // Check every grid point now: a bad value fails before anything runs.
   for (const auto& e : EnumerateSweep(spec)) {

@@ -20,7 +20,7 @@ add_library(pneuma_fuzz_targets STATIC
   ${PROJECT_SOURCE_DIR}/runners/sysid/log_csv.cc)
 target_include_directories(pneuma_fuzz_targets PUBLIC ${PROJECT_SOURCE_DIR} ${PNEUMA_INCLUDE_ROOT})
 target_link_libraries(pneuma_fuzz_targets PUBLIC pneuma_solvers pneuma_protocol nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt yaml-cpp)
+  PRIVATE pneuma_yaml fmt::fmt yaml-cpp)
 pneuma_warnings(pneuma_fuzz_targets)
 
 if(PNEUMA_FUZZ)

@@ -4,6 +4,10 @@
 // are in tests/fuzz/corpus/*/regress_*, replayed by corpus_replay_test.cc).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 
@@ -25,6 +29,15 @@ std::string ProblemError(const std::string& text) {
   return "(accepted)";
 }
 
+std::string LoadStudyError(const std::string& path) {
+  try {
+    LoadStudyFile(path);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
 std::string StudyError(const std::string& text) {
   try {
     ParseStudyYaml(text, "study.yaml", "/nonexistent");
@@ -40,7 +53,7 @@ std::string StudyError(const std::string& text) {
 TEST(FuzzFindings, StrayCommaIsMalformedYamlNotAHang) {
   EXPECT_CONTAINS(ProblemError(",A"), "bad.yaml: malformed YAML at line 1, column 1");
   EXPECT_CONTAINS(ProblemError("problem: chamber-sine\n---\n,A"), "bad.yaml: malformed YAML at line 3, column 1");
-  EXPECT_CONTAINS(StudyError(",A"), "study.yaml: (top level): expected a mapping");
+  EXPECT_CONTAINS(StudyError(",A"), "study.yaml: malformed YAML at line 1, column 1: unexpected token");
   // Several real documents are still counted.
   EXPECT_CONTAINS(ProblemError("a: 1\n---\nb: 2\n---\nc: 3\n"), "expected one YAML document, got 3");
 }
@@ -67,8 +80,30 @@ TEST(FuzzFindings, HandHorizonIsCappedByMemory) {
   EXPECT_CONTAINS(ProblemError("problem: hand-40\nhorizon: {N: 50000}\nhand: {n_act: 41}\n"), "got 50000 * 41");
 }
 
+// Issue 16: a 52 MB study file died with std::bad_alloc naming nothing.
+TEST(FuzzFindings, StudyFilesAreBoundedLikeProblemFiles) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("pneuma_study_bound_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path big = dir / "big.yaml";
+  std::ofstream(big) << "name: x\n";
+  fs::resize_file(big, 52u << 20);
+  std::string e;
+  try {
+    LoadStudyFile(big.string());
+  } catch (const std::invalid_argument& ex) {
+    e = ex.what();
+  }
+  EXPECT_CONTAINS(e, big.string() + ": cannot read the study file: file too large (54525952 bytes, at most 16777216");
+  EXPECT_CONTAINS(LoadStudyError("/dev/zero"), "/dev/zero: cannot read the study file: not a regular file");
+  std::string many = "solvers: [";
+  for (int i = 0; i < 200000; ++i) many += "ilqg, ";
+  EXPECT_CONTAINS(StudyError(many + "ilqg]\n"), "study.yaml: YAML too large at line 1");
+  fs::remove_all(dir);
+}
+
 TEST(FuzzFindings, StudyKeysAndValuesAreNamed) {
-  EXPECT_CONTAINS(StudyError("[a]: 1\n"), "study.yaml: (top level): expected key names");
+  EXPECT_CONTAINS(StudyError("[a]: 1\n"), "study.yaml: expected a key name, got a sequence as a key (line 1)");
   EXPECT_CONTAINS(StudyError("repeat: 1\nrepeat: 2\n"), "study.yaml: repeat: duplicate key");
   EXPECT_CONTAINS(StudyError("repeat: 1001\n"), "study.yaml: repeat: expected an integer in [1, 1000], got 1001");
   EXPECT_CONTAINS(StudyError("repeat: [3]\n"), "study.yaml: repeat: expected an integer in [1, 1000], got a sequence");

@@ -4,6 +4,8 @@
 #include "pneuma/problems/problem_file.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -513,6 +515,34 @@ TEST(ProblemFileErrors, MissingFile) {
   EXPECT_CONTAINS(msg, "/nonexistent/dir/missing.yaml: cannot read the problem file: no such file");
   TempDir dir;
   EXPECT_CONTAINS(LoadErrorOf(dir.path().string()), "it is a directory");
+}
+
+// Issue 16: a 16.7 MB file whose description is one long flow sequence took
+// 3.9 GB and 28 s before its error. It is now refused from the event stream,
+// before yaml-cpp builds a tree, with the memory of the text itself.
+TEST(ProblemFileErrors, HugeFlowSequenceIsRefusedWithBoundedMemory) {
+  TempDir dir;
+  std::string text = "problem: chamber-sine\ndescription: [";
+  while (text.size() < 16700000) text += "1, ";
+  text += "1]\n";
+  const std::string path = dir.Write("huge.yaml", text);
+  text = std::string();
+  const std::string msg = LoadErrorOf(path);
+  EXPECT_CONTAINS(msg, path + ": YAML too large at line 2: expected at most 100000 values");
+  rusage ru{};
+  ASSERT_EQ(::getrusage(RUSAGE_SELF, &ru), 0);
+  EXPECT_LT(ru.ru_maxrss, 200 * 1024) << "peak RSS [kB]";  // Linux: kilobytes
+}
+
+TEST(ProblemFileErrors, OnlyRegularFilesAreRead) {
+  TempDir dir;
+  const fs::path fifo = dir.path() / "fifo.yaml";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_CONTAINS(LoadErrorOf(fifo.string()), "fifo.yaml: cannot read the problem file: not a regular file");
+  EXPECT_CONTAINS(LoadErrorOf("/dev/zero"), "/dev/zero: cannot read the problem file: not a regular file");
+  const std::string big = dir.Write("big.yaml", "");
+  fs::resize_file(big, (16u << 20) + 1);
+  EXPECT_CONTAINS(LoadErrorOf(big), "cannot read the problem file: file too large (16777217 bytes");
 }
 
 TEST(ProblemFileErrors, EmptyDocument) {

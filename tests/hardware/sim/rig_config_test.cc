@@ -88,11 +88,13 @@ TEST(RigConfig, ErrorsNameFileKeyAndExpectation) {
 
   // Text yaml-cpp reads as no value (and whose LoadAll never returns): an error, not the defaults.
   e = ErrorOf(",A");
-  EXPECT_NE(e.find("rig.yaml: expected a mapping of rig settings"), std::string::npos) << e;
+  EXPECT_NE(e.find("rig.yaml: malformed YAML at line 1, column 1: unexpected token"), std::string::npos) << e;
+  e = ErrorOf("just words");
+  EXPECT_NE(e.find("rig.yaml: expected a mapping of rig settings at the top level, got just words"), std::string::npos) << e;
   EXPECT_EQ(ParseRigConfig("# comments only\n---\n").n_act, 40);
 
   e = ErrorOf("rate_hz: fast");
-  EXPECT_NE(e.find("rate_hz: expected a finite number > 0 [Hz], got 'fast'"), std::string::npos) << e;
+  EXPECT_NE(e.find("rate_hz: expected a number > 0 (Hz), got fast (line 1)"), std::string::npos) << e;
   e = ErrorOf("rate_hz: '200'");
   EXPECT_NE(e.find("the string"), std::string::npos) << e;
   e = ErrorOf("n_act: 65");
@@ -100,11 +102,11 @@ TEST(RigConfig, ErrorsNameFileKeyAndExpectation) {
   e = ErrorOf("n_act: 2.5");
   EXPECT_NE(e.find("n_act"), std::string::npos) << e;
   e = ErrorOf("mode: glove");
-  EXPECT_NE(e.find("mode: expected one of hand, chamber, got 'glove'"), std::string::npos) << e;
+  EXPECT_NE(e.find("mode: expected one of hand, chamber, got glove"), std::string::npos) << e;
   e = ErrorOf("tube: {length: medium}");
-  EXPECT_NE(e.find("tube.length: expected a length >= 0 [m] or one of short, long"), std::string::npos) << e;
+  EXPECT_NE(e.find("tube.length: expected a length >= 0 (m) or one of short, long, got medium"), std::string::npos) << e;
   e = ErrorOf("sensors: {pressure_noise_std: -1}");
-  EXPECT_NE(e.find("sensors.pressure_noise_std: expected a finite number >= 0"), std::string::npos) << e;
+  EXPECT_NE(e.find("sensors.pressure_noise_std: expected a number >= 0 (Pa), got -1"), std::string::npos) << e;
   e = ErrorOf("valve: {k: .nan}");
   EXPECT_NE(e.find("valve.k"), std::string::npos) << e;
   e = ErrorOf("valve: 3");
