@@ -1,107 +1,9 @@
 // YAML problem files (spec problems.md section 5).
 //
-// ---------------------------------------------------------------------------
-// Problem file reference
-//
-// A problem file is one YAML mapping. `problem:` names the shipped problem to
-// start from (default chamber-sine); every other key overrides one value of it,
-// so a file only lists what differs. Units are in the key name or below.
-//
-//   problem: chamber-sine   # chamber-sine | chamber-steps | chamber-random |
-//                           # chamber-thinplate | muscle-moving | joint-1dof | hand-40
-//   name: my-study          # label in results (default: the file's stem; for
-//                           # text parsed without a file, the base problem's name)
-//   description: "..."      # one line (default: the base's, noting the file)
-//   model:
-//     kind: parametric      # parametric | thinplate | joint
-//     params: {c2, c3, c4, c5, c6, c7, c8, c9, cg}   # parametric constants
-//                           # (pneumatics.md section 5; used by parametric and joint)
-//     params_file: fit.yaml # the same keys from another file, flat or nested
-//                           # under `params:`; a relative path resolves against
-//                           # the problem file's directory. model.params keys
-//                           # override the params file.
-//     volume_cm3: 5.0       # fixed chamber volume [cm^3] (> 0)
-//     integrator: rk4       # thin-plate step: rk4 | cvodes
-//     substeps: 10          # RK4 substeps per step (thin-plate; for kind joint
-//                           # the joint's RK4 substeps), integer >= 1
-//     rtol: 1.0e-8          # CVODES relative tolerance (> 0)
-//     atol: 1.0e-2          # CVODES absolute tolerance [Pa] (> 0)
-//     thinplate:            # thin-plate model (pneumatics.md sections 1-4), SI
-//       a_seal: 0           # seal leak area [m^2] (>= 0)
-//       delta: 0.005        # regularized flow band [-]
-//       valve: {a_max, a_leak, b, k, u0}      # [m^2], [m^2], [-], [1/V], [V]
-//       gas: {kappa, R, M, T, C, Z}           # [-], [J/(mol K)], [kg/mol], [K], [-], [-]
-//     joint: {area, r_p, l_mid, v_dead, inertia, b_j, k_j, th_max}
-//                           # pneumatics.md section 8, SI: [m^2], [m], [m], [m^3],
-//                           # [kg m^2], [N m s/rad], [N m/rad], [rad]
-//     motion:               # a moving piston (muscle-moving): v = base + area*l,
-//                           # l = l_mid + l_amp sin(2 pi f t); presence turns it on
-//       enabled: true       # false: a fixed volume (keeps the values below)
-//       base_cm3: 3.0       # [cm^3]
-//       area_m2: 6.8e-5     # [m^2]
-//       l_mid_mm: 18.75     # [mm]
-//       l_amp_mm: 15.0      # [mm]
-//       freq_hz: 0.5        # [Hz]
-//   supply: {pc_kPa: 620, pr_kPa: 101.325}        # absolute [kPa], pc > pr
-//   horizon: {N: 100, dt: 0.005, t0: 0.0}         # N integer in [1, 1000000] (hand:
-//                           # N * hand.n_act <= 2000000), dt [s] > 0, t0 [s]
-//   x0: {p_kPa: 101.325, w: 0.0, th: 0.0, th_dot: 0.0}
-//                           # pressure [kPa] (joint: both chambers), valve memory
-//                           # [V], joint angle [rad] and rate [rad/s]
-//   reference:
-//     kind: sine            # sine | steps | random | levels | jump
-//     offset_kPa: 350       # sine, jump
-//     amplitude_kPa: 150    # sine, jump
-//     freq_hz: 2.0          # sine, jump
-//     phase_rad: 0.0        # sine
-//     low_kPa: 150          # steps, random, jump
-//     high_kPa: 550         # steps, random, jump
-//     hold_s: 0.25          # steps, random
-//     cutoff_hz: 3.0        # random
-//     seed: 1               # steps, random, jump (integer >= 0)
-//     mean_interval_s: 1.0  # jump
-//     times_s: [0, 0.5]     # levels: ascending, the first 0
-//     levels_kPa: [200, 400]  # levels: same length as times_s
-//     # The joint tracks its angle: it takes offset_rad, amplitude_rad, low_rad,
-//     # high_rad and levels_rad instead of the _kPa keys (and the _kPa keys are
-//     # an error there, as the _rad keys are for the chamber models); its
-//     # reference must stay within +-model.joint.th_max.
-//   cost:
-//     alpha_p: 1.0          # pressure tracking weight (pressure in MPa)
-//     alpha_u: 1.0e-4       # command effort weight
-//     alpha_w: 1.0e-4       # command change (u - w) weight
-//     penalty: quadratic    # quadratic | smooth_abs
-//     eps_p: 1.0e-3         # smooth_abs width for pressure [MPa] (joint: angle [rad])
-//     eps_u: 1.0e-2         # smooth_abs width for commands [V]
-//     udes: 0.0             # desired command [V]
-//     alpha_th: 10.0        # joint angle tracking weight
-//     alpha_cc: 1.0e-3      # joint co-contraction weight
-//   bounds: {u_min: -2.0, u_max: 2.0}             # [V], u_min < u_max
-//   constraints:            # each key present adds the constraint
-//     p_max_kPa: 500        # pressure ceiling [kPa] (> 0)
-//     du_max: 0.5           # |u_k - w_k| <= du_max [V] (> 0)
-//   hand: {n_act: 40, seed: 40}   # only with problem: hand-40; n_act 1..64
-//
-// Rules:
-// - Every key above is accepted whatever the model kind (a file may carry the
-//   thin-plate values of a parametric study); the exceptions are the unit-
-//   specific reference keys, `hand` (needs problem: hand-40), and, for hand-40,
-//   `reference`, `model.volume_cm3` and `model.motion`, which hand-40 replaces
-//   by per-actuator values (seeded by hand.seed). kind joint cannot be combined
-//   with hand-40 or with an enabled motion (the joint derives its volumes).
-// - Changing model.kind across joint / chamber replaces the base's reference
-//   by that of joint-1dof (resp. chamber-sine) before the file's reference
-//   keys apply, so an inherited reference is never read in the wrong unit.
-// - Strict: unknown or duplicate keys, wrong types (a quoted string or a
-//   mapping where a number is expected, a non-integer for N, substeps, seed,
-//   n_act), NaN/infinity, out-of-range values, unknown enum strings and
-//   malformed YAML, and numbers of magnitude above 1e12 (no physical value
-//   in these units comes near; larger ones overflow when sampled) are
-//   errors (ProblemFileError naming the file, the dotted
-//   key, the expectation and what was found, with the line where known).
-// - After mapping, ProblemConfig::Explain() checks the cross-field rules
-//   (pc > pr, u_min < u_max, the parametric rate stays > 0 over the bounds...).
-// ---------------------------------------------------------------------------
+// The accepted keys, with type, unit, range and meaning, are the key table
+// below (KeyTable); docs/problem-file-keys.md is generated from it
+// (ProblemFileKeysMarkdown, checked by tests/problems/problem_file_test.cc).
+// The rules that tie keys together are in kRules, printed on the same page.
 #include "pneuma/problems/problem_file.h"
 
 #include <fmt/format.h>
@@ -189,20 +91,188 @@ const EnumTable<ReferenceKind> kReferenceKinds = {{"sine", ReferenceKind::kSine}
 const EnumTable<Penalty> kPenalties = {{"quadratic", Penalty::kQuadratic}, {"smooth_abs", Penalty::kSmoothAbs}};
 const EnumTable<Integrator> kIntegrators = {{"rk4", Integrator::kRk4}, {"cvodes", Integrator::kCvodes}};
 
+// ---- the key table -------------------------------------------------------------
+//
+// Every key a problem file accepts, with its type, unit, range and meaning:
+// the readers below take their valid keys, bounds and units from here, and
+// docs/problem-file-keys.md is generated from it (ProblemFileKeysMarkdown).
+
+enum class KeyType { kSection, kNumber, kInteger, kSeed, kString, kBool, kEnum, kNumbers };
+
+struct KeySpec {
+  const char* key;     ///< dotted
+  KeyType type;
+  Bound bound;         ///< numbers
+  const char* unit;    ///< numbers: the unit in messages and the docs
+  std::int64_t lo, hi; ///< integers
+  const char* doc;     ///< one line; enums list their words
+};
+
+KeySpec Sec(const char* key, const char* doc) { return {key, KeyType::kSection, Bound::kAny, "", 0, 0, doc}; }
+KeySpec Num(const char* key, Bound b, const char* unit, const char* doc) { return {key, KeyType::kNumber, b, unit, 0, 0, doc}; }
+KeySpec Int(const char* key, std::int64_t lo, std::int64_t hi, const char* doc) {
+  return {key, KeyType::kInteger, Bound::kAny, "", lo, hi, doc};
+}
+KeySpec Of(const char* key, KeyType t, const char* doc) { return {key, t, Bound::kAny, "", 0, 0, doc}; }
+
+const std::vector<KeySpec>& KeyTable() {
+  using B = Bound;
+  using T = KeyType;
+  static const std::vector<KeySpec> table = {
+      Of("problem", T::kString, "the shipped problem to start from (every other key overrides one of its values)"),
+      Of("name", T::kString, "label in results (default: the file's stem)"),
+      Of("description", T::kString, "one line (default: the base's, noting the file)"),
+      Sec("model", "the plant model"),
+      Of("model.kind", T::kEnum, "parametric | thinplate | joint"),
+      Sec("model.params", "parametric constants (pneumatics.md section 5; used by parametric and joint)"),
+      Num("model.params.c2", B::kAny, "V", "parametric constant c2"),
+      Num("model.params.c3", B::kNonNegative, "1/V", "parametric constant c3"),
+      Num("model.params.c4", B::kNonNegative, "1/V^3", "parametric constant c4"),
+      Num("model.params.c5", B::kAny, "1/cm^3", "parametric constant c5"),
+      Num("model.params.c6", B::kNonNegative, "1/cm^3", "parametric constant c6"),
+      Num("model.params.c7", B::kAny, "1/(s V)", "parametric constant c7"),
+      Num("model.params.c8", B::kAny, "-", "parametric constant c8"),
+      Num("model.params.c9", B::kAny, "1/s", "parametric constant c9"),
+      Num("model.params.cg", B::kPositive, "V", "parametric constant cg"),
+      Of("model.params_file", T::kString,
+         "the same constants from another file, flat or under params: (relative: to the problem file's folder); "
+         "model.params overrides it"),
+      Num("model.volume_cm3", B::kPositive, "cm^3", "fixed chamber volume"),
+      Of("model.integrator", T::kEnum, "thin-plate step: rk4 | cvodes"),
+      Int("model.substeps", 1, kMaxSubsteps, "RK4 substeps per step (thin-plate; for kind joint the joint's)"),
+      Num("model.rtol", B::kPositive, "-", "CVODES relative tolerance"),
+      Num("model.atol", B::kPositive, "Pa", "CVODES absolute tolerance"),
+      Sec("model.thinplate", "thin-plate model (pneumatics.md sections 1-4), SI"),
+      Num("model.thinplate.a_seal", B::kNonNegative, "m^2", "seal leak area"),
+      Num("model.thinplate.delta", B::kPositive, "-", "regularized flow band"),
+      Sec("model.thinplate.valve", "valve port areas (Gompertz)"),
+      Num("model.thinplate.valve.a_max", B::kPositive, "m^2", "open port area"),
+      Num("model.thinplate.valve.a_leak", B::kPositive, "m^2", "closed port area"),
+      Num("model.thinplate.valve.b", B::kPositive, "-", "Gompertz displacement"),
+      Num("model.thinplate.valve.k", B::kPositive, "1/V", "Gompertz growth"),
+      Num("model.thinplate.valve.u0", B::kAny, "V", "port opening offset"),
+      Sec("model.thinplate.gas", "gas constants"),
+      Num("model.thinplate.gas.kappa", B::kPositive, "-", "ratio of specific heats"),
+      Num("model.thinplate.gas.R", B::kPositive, "J/(mol K)", "gas constant"),
+      Num("model.thinplate.gas.M", B::kPositive, "kg/mol", "molar mass"),
+      Num("model.thinplate.gas.T", B::kPositive, "K", "temperature"),
+      Num("model.thinplate.gas.C", B::kPositive, "-", "discharge coefficient"),
+      Num("model.thinplate.gas.Z", B::kPositive, "-", "compressibility factor"),
+      Sec("model.joint", "antagonistic joint (pneumatics.md section 8), SI"),
+      Num("model.joint.area", B::kPositive, "m^2", "piston area"),
+      Num("model.joint.r_p", B::kPositive, "m", "pulley radius"),
+      Num("model.joint.l_mid", B::kPositive, "m", "chamber length at th = 0"),
+      Num("model.joint.v_dead", B::kPositive, "m^3", "dead volume per chamber"),
+      Num("model.joint.inertia", B::kPositive, "kg m^2", "inertia"),
+      Num("model.joint.b_j", B::kNonNegative, "N m s/rad", "viscous damping"),
+      Num("model.joint.k_j", B::kNonNegative, "N m/rad", "spring"),
+      Num("model.joint.th_max", B::kPositive, "rad", "end stops at +-th_max"),
+      Sec("model.motion", "a moving piston: v = base + area*l, l = l_mid + l_amp sin(2 pi f t); presence turns it on"),
+      Of("model.motion.enabled", T::kBool, "false: a fixed volume (keeps the values below)"),
+      Num("model.motion.base_cm3", B::kPositive, "cm^3", "volume at l = 0"),
+      Num("model.motion.area_m2", B::kPositive, "m^2", "piston area"),
+      Num("model.motion.l_mid_mm", B::kNonNegative, "mm", "mean stroke"),
+      Num("model.motion.l_amp_mm", B::kAny, "mm", "stroke amplitude"),
+      Num("model.motion.freq_hz", B::kNonNegative, "Hz", "stroke frequency"),
+      Sec("supply", "pressures, absolute"),
+      Num("supply.pc_kPa", B::kPositive, "kPa, absolute", "supply pressure (> pr)"),
+      Num("supply.pr_kPa", B::kPositive, "kPa, absolute", "room pressure"),
+      Sec("horizon", "the discretization"),
+      Int("horizon.N", 1, kMaxHorizon, "intervals (hand: N * hand.n_act <= 2000000)"),
+      Num("horizon.dt", B::kPositive, "s", "interval length"),
+      Num("horizon.t0", B::kAny, "s", "start time"),
+      Sec("x0", "the initial state"),
+      Num("x0.p_kPa", B::kPositive, "kPa, absolute", "pressure (joint: both chambers)"),
+      Num("x0.w", B::kAny, "V", "valve memory"),
+      Num("x0.th", B::kAny, "rad", "joint angle"),
+      Num("x0.th_dot", B::kAny, "rad/s", "joint rate"),
+      Sec("reference", "what is tracked: a pressure (chamber models, _kPa keys) or the joint angle (_rad keys)"),
+      Of("reference.kind", T::kEnum, "sine | steps | random | levels | jump"),
+      Num("reference.offset_kPa", B::kAny, "kPa", "sine, jump"),
+      Num("reference.amplitude_kPa", B::kAny, "kPa", "sine, jump"),
+      Num("reference.offset_rad", B::kAny, "rad", "sine, jump (joint)"),
+      Num("reference.amplitude_rad", B::kAny, "rad", "sine, jump (joint)"),
+      Num("reference.freq_hz", B::kNonNegative, "Hz", "sine, jump"),
+      Num("reference.phase_rad", B::kAny, "rad", "sine"),
+      Num("reference.low_kPa", B::kAny, "kPa", "steps, random, jump"),
+      Num("reference.high_kPa", B::kAny, "kPa", "steps, random, jump"),
+      Num("reference.low_rad", B::kAny, "rad", "steps, random, jump (joint)"),
+      Num("reference.high_rad", B::kAny, "rad", "steps, random, jump (joint)"),
+      Num("reference.hold_s", B::kPositive, "s", "steps, random"),
+      Num("reference.cutoff_hz", B::kPositive, "Hz", "random"),
+      Of("reference.seed", T::kSeed, "steps, random, jump"),
+      Of("reference.times_s", T::kNumbers, "levels: ascending, the first 0 [s]"),
+      Of("reference.levels_kPa", T::kNumbers, "levels: same length as times_s [kPa]"),
+      Of("reference.levels_rad", T::kNumbers, "levels: same length as times_s [rad] (joint)"),
+      Num("reference.mean_interval_s", B::kPositive, "s", "jump"),
+      Sec("cost", "tracking cost weights"),
+      Num("cost.alpha_p", B::kNonNegative, "1/MPa^2", "pressure tracking weight (pressure in MPa)"),
+      Num("cost.alpha_u", B::kNonNegative, "1/V^2", "command effort weight"),
+      Num("cost.alpha_w", B::kNonNegative, "1/V^2", "command change (u - w) weight"),
+      Of("cost.penalty", T::kEnum, "quadratic | smooth_abs"),
+      Num("cost.eps_p", B::kPositive, "MPa", "smooth_abs width for pressure (joint: angle [rad])"),
+      Num("cost.eps_u", B::kPositive, "V", "smooth_abs width for commands"),
+      Num("cost.udes", B::kAny, "V", "desired command"),
+      Num("cost.alpha_th", B::kNonNegative, "1/rad^2", "joint angle tracking weight"),
+      Num("cost.alpha_cc", B::kNonNegative, "1/MPa", "joint co-contraction weight"),
+      Sec("bounds", "command bounds"),
+      Num("bounds.u_min", B::kAny, "V", "lower command bound (< u_max)"),
+      Num("bounds.u_max", B::kAny, "V", "upper command bound"),
+      Sec("constraints", "each key present adds the constraint"),
+      Num("constraints.p_max_kPa", B::kPositive, "kPa, absolute", "pressure ceiling"),
+      Num("constraints.du_max", B::kPositive, "V", "|u_k - w_k| <= du_max"),
+      Sec("hand", "only with problem: hand-40"),
+      Int("hand.n_act", 1, 64, "actuators"),
+      Of("hand.seed", T::kSeed, "draws each actuator's volume and reference"),
+  };
+  return table;
+}
+
+const KeySpec& Spec(const std::string& key) {
+  for (const KeySpec& s : KeyTable())
+    if (key == s.key) return s;
+  throw std::logic_error("problem file key table has no " + key);  // a reader asks for a key the table lacks
+}
+
+/// The valid keys directly under `section` ("" for the top level).
+std::vector<std::string> KeysUnder(const std::string& section) {
+  std::vector<std::string> keys;
+  const std::string prefix = section.empty() ? "" : section + ".";
+  for (const KeySpec& s : KeyTable()) {
+    const std::string k = s.key;
+    if (k.compare(0, prefix.size(), prefix) == 0 && k.find('.', prefix.size()) == std::string::npos)
+      keys.push_back(k.substr(prefix.size()));
+  }
+  return keys;
+}
+
+/// Reads r's key k as the table's number `table_key` (default: r.Key(k)).
+bool ReadNumber(const MapReader& r, const std::string& k, double& out, const std::string& table_key = "") {
+  const KeySpec& s = Spec(table_key.empty() ? r.Key(k) : table_key);
+  return r.Number(k, out, s.bound, s.unit);
+}
+
+bool ReadInteger(const MapReader& r, const std::string& k, int& out) {
+  const KeySpec& s = Spec(r.Key(k));
+  return r.Integer(k, out, static_cast<int>(s.lo), static_cast<int>(s.hi));
+}
+
+std::optional<MapReader> Section(const MapReader& r, const std::string& k) { return r.Sub(k, KeysUnder(r.Key(k))); }
+
 // ---- sections ----------------------------------------------------------------------
 
-const std::vector<std::string> kParamKeys = {"c2", "c3", "c4", "c5", "c6", "c7", "c8", "c9", "cg"};
+const std::vector<std::string> kParamKeys = KeysUnder("model.params");
 
 void ReadParams(const MapReader& r, ParametricParams& p) {
-  r.Number("c2", p.c2, Bound::kAny, "V");
-  r.Number("c3", p.c3, Bound::kNonNegative, "1/V");
-  r.Number("c4", p.c4, Bound::kNonNegative, "1/V^3");
-  r.Number("c5", p.c5, Bound::kAny, "1/cm^3");
-  r.Number("c6", p.c6, Bound::kNonNegative, "1/cm^3");
-  r.Number("c7", p.c7, Bound::kAny, "1/(s V)");
-  r.Number("c8", p.c8, Bound::kAny, "-");
-  r.Number("c9", p.c9, Bound::kAny, "1/s");
-  r.Number("cg", p.cg, Bound::kPositive, "V");
+  ReadNumber(r, "c2", p.c2, "model.params.c2");
+  ReadNumber(r, "c3", p.c3, "model.params.c3");
+  ReadNumber(r, "c4", p.c4, "model.params.c4");
+  ReadNumber(r, "c5", p.c5, "model.params.c5");
+  ReadNumber(r, "c6", p.c6, "model.params.c6");
+  ReadNumber(r, "c7", p.c7, "model.params.c7");
+  ReadNumber(r, "c8", p.c8, "model.params.c8");
+  ReadNumber(r, "c9", p.c9, "model.params.c9");
+  ReadNumber(r, "cg", p.cg, "model.params.cg");
 }
 
 void ReadParamsFile(const MapReader& model, const Ctx& ctx, ParametricParams& p) {
@@ -230,8 +300,7 @@ void ReadParamsFile(const MapReader& model, const Ctx& ctx, ParametricParams& p)
 }
 
 void ReadModel(const MapReader& top, const Ctx& ctx, ProblemConfig& c) {
-  const auto m = top.Sub("model", {"kind", "params", "params_file", "volume_cm3", "integrator", "substeps", "rtol",
-                                   "atol", "thinplate", "joint", "motion"});
+  const auto m = Section(top, "model");
   if (!m) return;
   ModelKind kind = c.model;
   if (m->Enum("kind", kind, kModelKinds)) {
@@ -245,62 +314,60 @@ void ReadModel(const MapReader& top, const Ctx& ctx, ProblemConfig& c) {
   if (auto p = m->Sub("params", kParamKeys)) ReadParams(*p, c.parametric);
   if (m->Has("volume_cm3") && c.hand)
     m->FailAt("volume_cm3", "not used by hand-40: each actuator has its own volume (drawn from hand.seed)");
-  m->Number("volume_cm3", c.volume.volume_cm3, Bound::kPositive, "cm^3");
+  ReadNumber(*m, "volume_cm3", c.volume.volume_cm3);
   m->Enum("integrator", c.integrator.kind, kIntegrators);
-  m->Integer("substeps", c.model == ModelKind::kJoint ? c.joint_substeps : c.integrator.substeps, 1, kMaxSubsteps);
-  m->Number("rtol", c.integrator.rtol, Bound::kPositive, "-");
-  m->Number("atol", c.integrator.atol, Bound::kPositive, "Pa");
-  if (auto tp = m->Sub("thinplate", {"a_seal", "delta", "valve", "gas"})) {
+  ReadInteger(*m, "substeps", c.model == ModelKind::kJoint ? c.joint_substeps : c.integrator.substeps);
+  ReadNumber(*m, "rtol", c.integrator.rtol);
+  ReadNumber(*m, "atol", c.integrator.atol);
+  if (auto tp = Section(*m, "thinplate")) {
     ThinPlateParams& t = c.thinplate;
-    tp->Number("a_seal", t.a_seal, Bound::kNonNegative, "m^2");
-    tp->Number("delta", t.delta, Bound::kPositive, "-");
-    if (auto v = tp->Sub("valve", {"a_max", "a_leak", "b", "k", "u0"})) {
-      v->Number("a_max", t.valve.a_max, Bound::kPositive, "m^2");
-      v->Number("a_leak", t.valve.a_leak, Bound::kPositive, "m^2");
-      v->Number("b", t.valve.b, Bound::kPositive, "-");
-      v->Number("k", t.valve.k, Bound::kPositive, "1/V");
-      v->Number("u0", t.valve.u0, Bound::kAny, "V");
+    ReadNumber(*tp, "a_seal", t.a_seal);
+    ReadNumber(*tp, "delta", t.delta);
+    if (auto v = Section(*tp, "valve")) {
+      ReadNumber(*v, "a_max", t.valve.a_max);
+      ReadNumber(*v, "a_leak", t.valve.a_leak);
+      ReadNumber(*v, "b", t.valve.b);
+      ReadNumber(*v, "k", t.valve.k);
+      ReadNumber(*v, "u0", t.valve.u0);
     }
-    if (auto g = tp->Sub("gas", {"kappa", "R", "M", "T", "C", "Z"})) {
-      g->Number("kappa", t.gas.kappa, Bound::kPositive, "-");
-      g->Number("R", t.gas.R, Bound::kPositive, "J/(mol K)");
-      g->Number("M", t.gas.M, Bound::kPositive, "kg/mol");
-      g->Number("T", t.gas.T, Bound::kPositive, "K");
-      g->Number("C", t.gas.C, Bound::kPositive, "-");
-      g->Number("Z", t.gas.Z, Bound::kPositive, "-");
+    if (auto g = Section(*tp, "gas")) {
+      ReadNumber(*g, "kappa", t.gas.kappa);
+      ReadNumber(*g, "R", t.gas.R);
+      ReadNumber(*g, "M", t.gas.M);
+      ReadNumber(*g, "T", t.gas.T);
+      ReadNumber(*g, "C", t.gas.C);
+      ReadNumber(*g, "Z", t.gas.Z);
     }
   }
-  if (auto j = m->Sub("joint", {"area", "r_p", "l_mid", "v_dead", "inertia", "b_j", "k_j", "th_max"})) {
+  if (auto j = Section(*m, "joint")) {
     JointParams& p = c.joint;
-    j->Number("area", p.area, Bound::kPositive, "m^2");
-    j->Number("r_p", p.r_p, Bound::kPositive, "m");
-    j->Number("l_mid", p.l_mid, Bound::kPositive, "m");
-    j->Number("v_dead", p.v_dead, Bound::kPositive, "m^3");
-    j->Number("inertia", p.inertia, Bound::kPositive, "kg m^2");
-    j->Number("b_j", p.b_j, Bound::kNonNegative, "N m s/rad");
-    j->Number("k_j", p.k_j, Bound::kNonNegative, "N m/rad");
-    j->Number("th_max", p.th_max, Bound::kPositive, "rad");
+    ReadNumber(*j, "area", p.area);
+    ReadNumber(*j, "r_p", p.r_p);
+    ReadNumber(*j, "l_mid", p.l_mid);
+    ReadNumber(*j, "v_dead", p.v_dead);
+    ReadNumber(*j, "inertia", p.inertia);
+    ReadNumber(*j, "b_j", p.b_j);
+    ReadNumber(*j, "k_j", p.k_j);
+    ReadNumber(*j, "th_max", p.th_max);
   }
   if (m->Has("motion") && c.hand)
     m->FailAt("motion", "not used by hand-40: each actuator's volume is held over the horizon (drawn from hand.seed)");
-  if (auto mo = m->Sub("motion", {"enabled", "base_cm3", "area_m2", "l_mid_mm", "l_amp_mm", "freq_hz"})) {
+  if (auto mo = Section(*m, "motion")) {
     VolumeConfig& v = c.volume;
     v.moving = true;
     mo->Bool("enabled", v.moving);
-    mo->Number("base_cm3", v.base_cm3, Bound::kPositive, "cm^3");
-    mo->Number("area_m2", v.area_m2, Bound::kPositive, "m^2");
-    mo->Number("l_mid_mm", v.l_mid_mm, Bound::kNonNegative, "mm");
-    mo->Number("l_amp_mm", v.l_amp_mm, Bound::kAny, "mm");
-    mo->Number("freq_hz", v.freq_hz, Bound::kNonNegative, "Hz");
+    ReadNumber(*mo, "base_cm3", v.base_cm3);
+    ReadNumber(*mo, "area_m2", v.area_m2);
+    ReadNumber(*mo, "l_mid_mm", v.l_mid_mm);
+    ReadNumber(*mo, "l_amp_mm", v.l_amp_mm);
+    ReadNumber(*mo, "freq_hz", v.freq_hz);
   }
 }
 
 void ReadReference(const MapReader& top, const std::string& base, ProblemConfig& c) {
   if (top.Has("reference") && c.hand)
     top.FailAt("reference", "not used by hand-40: each actuator draws its own sine or random reference from hand.seed");
-  const auto r = top.Sub("reference", {"kind", "offset_kPa", "amplitude_kPa", "offset_rad", "amplitude_rad",
-                                       "freq_hz", "phase_rad", "low_kPa", "high_kPa", "low_rad", "high_rad", "hold_s",
-                                       "cutoff_hz", "seed", "times_s", "levels_kPa", "levels_rad", "mean_interval_s"});
+  const auto r = Section(top, "reference");
   if (!r) return;
   const bool joint = c.model == ModelKind::kJoint;
   const char* unit = joint ? "rad" : "kPa";
@@ -313,56 +380,55 @@ void ReadReference(const MapReader& top, const std::string& base, ProblemConfig&
   ReferenceConfig& ref = c.reference;
   const auto key = [&](const char* stem) { return fmt::format("{}_{}", stem, unit); };
   r->Enum("kind", ref.kind, kReferenceKinds);
-  r->Number(key("offset"), ref.offset, Bound::kAny, unit);
-  r->Number(key("amplitude"), ref.amplitude, Bound::kAny, unit);
-  r->Number("freq_hz", ref.freq_hz, Bound::kNonNegative, "Hz");
-  r->Number("phase_rad", ref.phase_rad, Bound::kAny, "rad");
-  r->Number(key("low"), ref.low, Bound::kAny, unit);
-  r->Number(key("high"), ref.high, Bound::kAny, unit);
-  r->Number("hold_s", ref.hold_s, Bound::kPositive, "s");
-  r->Number("cutoff_hz", ref.cutoff_hz, Bound::kPositive, "Hz");
+  ReadNumber(*r, key("offset"), ref.offset);
+  ReadNumber(*r, key("amplitude"), ref.amplitude);
+  ReadNumber(*r, "freq_hz", ref.freq_hz);
+  ReadNumber(*r, "phase_rad", ref.phase_rad);
+  ReadNumber(*r, key("low"), ref.low);
+  ReadNumber(*r, key("high"), ref.high);
+  ReadNumber(*r, "hold_s", ref.hold_s);
+  ReadNumber(*r, "cutoff_hz", ref.cutoff_hz);
   r->Seed("seed", ref.seed);
   r->Numbers("times_s", ref.times_s, "s");
   r->Numbers(key("levels"), ref.levels, unit);
-  r->Number("mean_interval_s", ref.mean_interval_s, Bound::kPositive, "s");
+  ReadNumber(*r, "mean_interval_s", ref.mean_interval_s);
 }
 
 void ReadRest(const MapReader& top, ProblemConfig& c) {
-  if (auto s = top.Sub("supply", {"pc_kPa", "pr_kPa"})) {
-    s->Number("pc_kPa", c.pc_kPa, Bound::kPositive, "kPa, absolute");
-    s->Number("pr_kPa", c.pr_kPa, Bound::kPositive, "kPa, absolute");
+  if (auto s = Section(top, "supply")) {
+    ReadNumber(*s, "pc_kPa", c.pc_kPa);
+    ReadNumber(*s, "pr_kPa", c.pr_kPa);
   }
-  if (auto h = top.Sub("horizon", {"N", "dt", "t0"})) {
-    h->Integer("N", c.N, 1, kMaxHorizon);
-    h->Number("dt", c.dt, Bound::kPositive, "s");
-    h->Number("t0", c.t0, Bound::kAny, "s");
+  if (auto h = Section(top, "horizon")) {
+    ReadInteger(*h, "N", c.N);
+    ReadNumber(*h, "dt", c.dt);
+    ReadNumber(*h, "t0", c.t0);
   }
-  if (auto x = top.Sub("x0", {"p_kPa", "w", "th", "th_dot"})) {
-    x->Number("p_kPa", c.x0_p_kPa, Bound::kPositive, "kPa, absolute");
-    x->Number("w", c.x0_w, Bound::kAny, "V");
-    x->Number("th", c.x0_th, Bound::kAny, "rad");
-    x->Number("th_dot", c.x0_th_dot, Bound::kAny, "rad/s");
+  if (auto x = Section(top, "x0")) {
+    ReadNumber(*x, "p_kPa", c.x0_p_kPa);
+    ReadNumber(*x, "w", c.x0_w);
+    ReadNumber(*x, "th", c.x0_th);
+    ReadNumber(*x, "th_dot", c.x0_th_dot);
   }
-  if (auto k = top.Sub("cost", {"alpha_p", "alpha_u", "alpha_w", "penalty", "eps_p", "eps_u", "udes", "alpha_th",
-                                "alpha_cc"})) {
+  if (auto k = Section(top, "cost")) {
     TrackingWeights& w = c.cost;
-    k->Number("alpha_p", w.alpha_p, Bound::kNonNegative, "1/MPa^2");
-    k->Number("alpha_u", w.alpha_u, Bound::kNonNegative, "1/V^2");
-    k->Number("alpha_w", w.alpha_w, Bound::kNonNegative, "1/V^2");
+    ReadNumber(*k, "alpha_p", w.alpha_p);
+    ReadNumber(*k, "alpha_u", w.alpha_u);
+    ReadNumber(*k, "alpha_w", w.alpha_w);
     k->Enum("penalty", w.penalty, kPenalties);
-    k->Number("eps_p", w.eps_p, Bound::kPositive, "MPa");
-    k->Number("eps_u", w.eps_u, Bound::kPositive, "V");
-    k->Number("udes", w.udes, Bound::kAny, "V");
-    k->Number("alpha_th", w.alpha_th, Bound::kNonNegative, "1/rad^2");
-    k->Number("alpha_cc", w.alpha_cc, Bound::kNonNegative, "1/MPa");
+    ReadNumber(*k, "eps_p", w.eps_p);
+    ReadNumber(*k, "eps_u", w.eps_u);
+    ReadNumber(*k, "udes", w.udes);
+    ReadNumber(*k, "alpha_th", w.alpha_th);
+    ReadNumber(*k, "alpha_cc", w.alpha_cc);
   }
-  if (auto b = top.Sub("bounds", {"u_min", "u_max"})) {
-    b->Number("u_min", c.u_min, Bound::kAny, "V");
-    b->Number("u_max", c.u_max, Bound::kAny, "V");
+  if (auto b = Section(top, "bounds")) {
+    ReadNumber(*b, "u_min", c.u_min);
+    ReadNumber(*b, "u_max", c.u_max);
   }
-  if (auto k = top.Sub("constraints", {"p_max_kPa", "du_max"})) {
-    if (k->Number("p_max_kPa", c.constraints.p_max_kPa, Bound::kPositive, "kPa, absolute")) c.constraints.has_p_max = true;
-    if (k->Number("du_max", c.constraints.du_max, Bound::kPositive, "V")) c.constraints.has_du_max = true;
+  if (auto k = Section(top, "constraints")) {
+    if (ReadNumber(*k, "p_max_kPa", c.constraints.p_max_kPa)) c.constraints.has_p_max = true;
+    if (ReadNumber(*k, "du_max", c.constraints.du_max)) c.constraints.has_du_max = true;
   }
 }
 
@@ -416,9 +482,7 @@ void CheckStructure(const MapReader& top, const Ctx& ctx, const std::string& bas
 ProblemConfig Parse(const std::string& text, const Ctx& ctx, const std::string& default_name,
                     const std::string& description_note) {
   const YAML::Node doc = yaml::LoadDocument(ctx.src, text, "problem keys (problem, model, horizon, ...)");
-  const MapReader top(ctx.src, "", doc, YAML::Mark::null_mark(),
-                      {"problem", "name", "description", "model", "supply", "horizon", "x0", "reference", "cost",
-                       "bounds", "constraints", "hand"});
+  const MapReader top(ctx.src, "", doc, YAML::Mark::null_mark(), KeysUnder(""));
   std::string base = kDefaultBase;
   if (top.String("problem", base, "a shipped problem name") && !IsShippedProblem(base))
     top.FailAt("problem", fmt::format("unknown problem '{}'; shipped problems: {}", Shorten(base), ShippedNames()));
@@ -430,9 +494,9 @@ ProblemConfig Parse(const std::string& text, const Ctx& ctx, const std::string& 
   ReadModel(top, ctx, c);
   ReadReference(top, base, c);
   ReadRest(top, c);
-  if (auto h = top.Sub("hand", {"n_act", "seed"})) {
+  if (auto h = Section(top, "hand")) {
     if (!c.hand) top.FailAt("hand", fmt::format("only valid with problem: hand-40 (the base here is {})", base));
-    h->Integer("n_act", c.hand_config.n_act, 1, 64);
+    ReadInteger(*h, "n_act", c.hand_config.n_act);
     h->Seed("seed", c.hand_config.seed);
   }
   CheckStructure(top, ctx, base, c);
@@ -456,6 +520,113 @@ ProblemConfig ParseGuarded(const std::string& text, const Ctx& ctx, const std::s
     throw ProblemFileError(fmt::format("{}: {}", ctx.src.origin, e.what()));
   }
 }
+
+// ---- the key reference page ---------------------------------------------------------
+
+const char* const kRules = R"(## Rules
+
+- A problem file is one YAML mapping. `problem:` names the shipped problem to
+  start from (default chamber-sine); every other key overrides one value of
+  it, so a file only lists what differs.
+- Every key is accepted whatever the model kind (a file may carry the
+  thin-plate values of a parametric study); the exceptions are the unit-
+  specific reference keys (`_kPa` for the chamber models, `_rad` for the
+  joint), `hand` (needs problem: hand-40), and, for hand-40, `reference`,
+  `model.volume_cm3` and `model.motion`, which hand-40 replaces by
+  per-actuator values (seeded by hand.seed). kind joint cannot be combined
+  with hand-40 or with an enabled motion (the joint derives its volumes), and
+  its reference must stay within +-model.joint.th_max.
+- Changing model.kind across joint / chamber replaces the base's reference by
+  that of joint-1dof (resp. chamber-sine) before the file's reference keys
+  apply, so an inherited reference is never read in the wrong unit.
+- Strict: unknown or duplicate keys, wrong types (a quoted string or a
+  mapping where a number is expected, a non-integer for an integer),
+  NaN/infinity, out-of-range values, unknown words, malformed YAML and
+  numbers of magnitude above 1e12 are errors naming the file, the dotted key,
+  the expectation and what was found, with the line. Input limits (size,
+  nodes, nesting): docs/yaml-limits.md.
+- After mapping, the cross-field rules are checked (pc > pr, u_min < u_max,
+  the parametric rate stays > 0 over the bounds...).
+)";
+
+std::string TypeName(const KeySpec& s) {
+  switch (s.type) {
+    case KeyType::kSection: return "section";
+    case KeyType::kNumber: return "number";
+    case KeyType::kInteger: return "integer";
+    case KeyType::kSeed: return "integer";
+    case KeyType::kString: return "string";
+    case KeyType::kBool: return "true / false";
+    case KeyType::kEnum: return "word";
+    case KeyType::kNumbers: return "list of numbers";
+  }
+  return "?";
+}
+
+std::string RangeOf(const KeySpec& s) {
+  switch (s.type) {
+    case KeyType::kNumber:
+      return s.bound == Bound::kPositive ? "> 0" : s.bound == Bound::kNonNegative ? ">= 0" : "finite";
+    case KeyType::kInteger: return fmt::format("{} .. {}", s.lo, s.hi);
+    case KeyType::kSeed: return "0 .. 2^64 - 1";
+    case KeyType::kNumbers: return "finite";
+    default: return "";
+  }
+}
+
+/// The value at a dotted key of a complete problem file, as text ("" when absent).
+std::string ValueAt(const YAML::Node& root, const std::string& key) {
+  YAML::Node n = root;  // reset(), not =: assigning a Node writes into the tree
+  std::size_t start = 0;
+  for (std::size_t dot;; start = dot + 1) {
+    dot = key.find('.', start);
+    if (!n.IsMap()) return "";
+    const YAML::Node& parent = n;
+    const YAML::Node next = parent[key.substr(start, dot == std::string::npos ? std::string::npos : dot - start)];
+    if (!next) return "";
+    n.reset(next);
+    if (dot == std::string::npos) break;
+  }
+  if (n.IsScalar()) return n.Scalar();
+  if (!n.IsSequence()) return "";
+  std::vector<std::string> items;
+  for (const auto& item : n) items.push_back(item.Scalar());
+  return "[" + yaml::Join(items) + "]";
+}
+
+}  // namespace
+
+std::string ProblemFileKeysMarkdown() {
+  const YAML::Node sine = YAML::Load(ProblemConfigToYaml(ShippedProblemConfig(kDefaultBase)));
+  const YAML::Node joint = YAML::Load(ProblemConfigToYaml(ShippedProblemConfig("joint-1dof")));
+  const YAML::Node hand = YAML::Load(ProblemConfigToYaml(ShippedProblemConfig("hand-40")));
+  std::string md =
+      "# Problem file keys\n\n"
+      "<!-- Generated from the loader's key table (problems/problem_file.cc, KeyTable) by\n"
+      "     PNEUMA_UPDATE_DOCS=1 build/tests/test_problems --gtest_filter='*KeyReference*'; do not edit. -->\n\n"
+      "Every key a problem file accepts (`pneuma solve FILE.yaml`, studies, sweeps). Units are SI unless the "
+      "key or the unit column says otherwise. The default is the value in chamber-sine, the default base "
+      "(joint-only and hand-only keys: in joint-1dof and hand-40); a file overrides only what it lists.\n\n"
+      "| key | type | unit | range | default | meaning |\n|---|---|---|---|---|---|\n";
+  for (const KeySpec& s : KeyTable()) {
+    std::string def;
+    if (s.type != KeyType::kSection) {
+      def = ValueAt(sine, s.key);
+      if (def.empty() && !(def = ValueAt(joint, s.key)).empty()) def += " (joint-1dof)";
+      if (def.empty() && !(def = ValueAt(hand, s.key)).empty()) def += " (hand-40)";
+      if (def.empty()) def = "absent";
+      if (def.size() > 40) def = def.substr(0, 37) + "...";
+    }
+    std::string doc = s.doc;
+    for (std::size_t i = 0; (i = doc.find('|', i)) != std::string::npos; i += 2) doc.replace(i, 1, "\\|");
+    for (std::size_t i = 0; (i = def.find('|', i)) != std::string::npos; i += 2) def.replace(i, 1, "\\|");
+    md += fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", s.key, TypeName(s), s.unit, RangeOf(s),
+                      def.empty() ? "" : "`" + def + "`", doc);
+  }
+  return md + "\n" + kRules;
+}
+
+namespace {
 
 // ---- writing -----------------------------------------------------------------------
 

@@ -9,6 +9,8 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -717,6 +719,38 @@ TEST(ProblemFileExamples, InvalidFilesAreRejectedWithTheirKey) {
     EXPECT_CONTAINS(msg, kTestData + file + ": ");
     EXPECT_CONTAINS(msg, expect);
   }
+}
+
+}  // namespace
+}  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+// docs/problem-file-keys.md is generated from the loader's key table: a key
+// added, removed or re-ranged in the loader fails here until the page is
+// regenerated (PNEUMA_UPDATE_DOCS=1 build/tests/test_problems --gtest_filter='*KeyReference*').
+TEST(ProblemFileKeyReference, CommittedPageMatchesTheLoadersTable) {
+  const std::string generated = ProblemFileKeysMarkdown();
+  const fs::path page = fs::path(PNEUMA_SOURCE_DIR) / "docs" / "problem-file-keys.md";
+  if (const char* update = std::getenv("PNEUMA_UPDATE_DOCS"); update && std::string(update) == "1")
+    std::ofstream(page) << generated;
+  std::ifstream in(page);
+  const std::string committed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(committed, generated) << page << " is stale: regenerate it with PNEUMA_UPDATE_DOCS=1 "
+                                  << "build/tests/test_problems --gtest_filter='*KeyReference*'";
+}
+
+// The page lists what the loader takes: every top-level key it names is accepted,
+// and a key it does not name is refused.
+TEST(ProblemFileKeyReference, PageKeysAreTheAcceptedKeys) {
+  const std::string md = ProblemFileKeysMarkdown();
+  for (const char* key : {"`horizon.N`", "`model.thinplate.gas.kappa`", "`reference.levels_rad`", "`hand.seed`"})
+    EXPECT_CONTAINS(md, key);
+  EXPECT_CONTAINS(md, "| `horizon.N` | integer |  | 1 .. 1000000 | `100` |");
+  EXPECT_CONTAINS(md, "| `horizon.dt` | number | s | > 0 | `0.005` |");
+  EXPECT_EQ(md.find("`horizon.M`"), std::string::npos);
+  EXPECT_CONTAINS(ErrorOf("horizon: {dtt: 3}\n"), "horizon.dtt: unknown key; did you mean 'dt'? valid keys at horizon: N, dt, t0");
 }
 
 }  // namespace
