@@ -1,22 +1,15 @@
 #pragma once
-// Timing figures shared by the rig and the fault relay: the monotonic clock
-// both stamp with, and a fixed-size latency histogram (sized once: Add never
-// allocates, so it can sit in a real-time loop).
-#include <time.h>
-
+// Timing figures shared by the rig and the fault relay: a fixed-size latency
+// histogram (sized once: Add never allocates, so it can sit in a real-time
+// loop) whose quantiles follow common/quantile.h.
 #include <algorithm>
-#include <cmath>
 #include <cstdint>
 #include <vector>
 
-namespace pneuma {
+#include "pneuma/common/clock.h"
+#include "pneuma/common/quantile.h"
 
-/// CLOCK_MONOTONIC in ns (the clock of the wire protocol's t_ns).
-inline std::int64_t MonoNs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
+namespace pneuma {
 
 /// Latencies in 1 us bins up to 100 ms (one overflow bin), exact max.
 class LatencyHistogram {
@@ -29,10 +22,11 @@ class LatencyHistogram {
     ++bins_[us >= kBins ? kBins : static_cast<int>(us)];
     ++count_;
   }
-  /// Upper edge of the bin holding quantile q (0 when empty), capped at max.
+  /// Upper edge of the bin holding the sample of QuantileRank(q) (0 when
+  /// empty), capped at max: the nearest-rank quantile to 1 us.
   double Quantile(double q) const {
     if (count_ == 0) return 0.0;
-    const auto rank = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_))));
+    const std::uint64_t rank = QuantileRank(q, static_cast<std::size_t>(count_));
     std::uint64_t seen = 0;
     for (int b = 0; b <= kBins; ++b) {
       seen += bins_[b];

@@ -7,11 +7,12 @@
 #include <ctime>
 #include <fstream>
 
+#include "pneuma/common/clock.h"
+#include "pneuma/common/quantile.h"
+
 namespace pneuma::bench {
 
-double WallSeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double WallSeconds() { return MonoSeconds(); }
 
 double ThreadCpuSeconds() {
   timespec ts{};
@@ -23,12 +24,10 @@ Stats Summarize(std::vector<double> s) {
   Stats st;
   st.n = static_cast<int>(s.size());
   if (s.empty()) return st;
-  std::sort(s.begin(), s.end());
-  auto q = [&](double f) { return s[std::min(s.size() - 1, static_cast<size_t>(f * static_cast<double>(s.size() - 1) + 0.5))]; };
-  st.median_s = q(0.5);
-  st.min_s = s.front();
-  st.p90_s = q(0.9);
-  st.max_s = s.back();
+  st.median_s = QuantileInPlace(s, 0.5);
+  st.p90_s = QuantileInPlace(s, 0.9);
+  st.min_s = *std::min_element(s.begin(), s.end());
+  st.max_s = *std::max_element(s.begin(), s.end());
   return st;
 }
 

@@ -8,6 +8,7 @@
 #include <deque>
 #include <stdexcept>
 
+#include "pneuma/common/quantile.h"
 #include "pneuma/common/tracking_error.h"
 
 namespace pneuma {
@@ -30,17 +31,6 @@ LatencyModel LatencyModel::Parse(const std::string& text) {
   }
   throw std::invalid_argument(fmt::format("--latency: expected measured, 0 or a delay in ms, got '{}'", text));
 }
-
-namespace {
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * v.size())) - (q > 0 ? 1 : 0));
-  return v[i];
-}
-
-}  // namespace
 
 ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOptions& o, ClosedLoopTrace* trace) {
   const int n = plant.n_act();
@@ -118,8 +108,8 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
   m.angle_max_error_rad = angle.max_abs;
   // Fraction of the valve's hardware range [-5, 5] V the commands spanned.
   for (int a = 0; a < n; ++a) m.valve_range_fraction += std::max(0.0, u_hi[a] - u_lo[a]) / 10.0 / n;
-  m.compute_ms_p50 = Percentile(compute_ms, 0.5);
-  m.compute_ms_p99 = Percentile(compute_ms, 0.99);
+  m.compute_ms_p50 = Quantile(compute_ms, 0.5);
+  m.compute_ms_p99 = Quantile(compute_ms, 0.99);
   m.compute_ms_max = compute_ms.empty() ? 0 : *std::max_element(compute_ms.begin(), compute_ms.end());
   return m;
 }

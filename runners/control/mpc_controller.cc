@@ -12,9 +12,7 @@
 namespace pneuma {
 namespace {
 
-double Seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double Seconds() { return MonoSeconds(); }
 
 }  // namespace
 

@@ -8,14 +8,12 @@
 #include <stdexcept>
 #include <thread>
 
+#include "pneuma/common/clock.h"
+
 namespace pneuma {
 namespace {
 
-uint64_t SteadyNs() {
-  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                   std::chrono::steady_clock::now().time_since_epoch())
-                                   .count());
-}
+uint64_t SteadyNs() { return static_cast<uint64_t>(MonoNs()); }
 
 double Number(std::string_view text, std::string_view flag, std::string_view item, const char* what) {
   const std::string s(text);

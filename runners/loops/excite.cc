@@ -8,20 +8,13 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "pneuma/common/clock.h"
 #include "pneuma/hardware/protocol/protocol_session.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
 #include "pneuma/runners/sysid/log_csv.h"
 
 namespace pneuma::sysid {
-namespace {
-
-std::int64_t MonoNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-}  // namespace
 
 std::vector<std::string> ExciteOutputPaths(const std::string& out, int n_act) {
   if (n_act <= 1) return {out};

@@ -13,6 +13,7 @@
 #include "pneuma/hardware/protocol/rate_limiter.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
+#include "pneuma/common/quantile.h"
 #include "pneuma/common/realtime_priority.h"
 #include "pneuma/common/tracking_error.h"
 
@@ -22,11 +23,7 @@ namespace {
 // The clock the planner stamps policies with (MpcController: MonoNs).
 uint64_t NowNs() { return static_cast<uint64_t>(MonoNs()); }
 
-double Percentile(std::vector<double>& v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
-}
+double Percentile(std::vector<double>& v, double q) { return QuantileInPlace(v, q); }
 
 // One log row per answered STATE, fixed size (no allocation while running).
 struct TickRecord {
@@ -293,7 +290,7 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
       sc.protocol_faults_suppressed + sc.hello_faults_suppressed + sc.bad_sensor_faults_suppressed;
   summary.reply_us_p50 = Percentile(reply_us, 0.5);
   summary.reply_us_p99 = Percentile(reply_us, 0.99);
-  summary.reply_us_max = reply_us.empty() ? 0 : reply_us.back();
+  summary.reply_us_max = reply_us.empty() ? 0 : *std::max_element(reply_us.begin(), reply_us.end());
   summary.lag_ms_p50 = Percentile(lag_ms, 0.5);
   summary.lag_ms_p99 = Percentile(lag_ms, 0.99);
   summary.first_use_age_ms_p50 = Percentile(first_use_age_ms, 0.5);
