@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "pneuma/hardware/protocol/sensor_validity.h"
+
 namespace pneuma {
 namespace {
 
@@ -15,21 +17,6 @@ int PopCount(std::uint64_t x) {
   int n = 0;
   for (; x != 0; x &= x - 1) ++n;
   return n;
-}
-
-// Bit i set when actuator i's sample is unusable (spec Validity, bad sensor
-// data). Supply or room pressure out of range poisons every actuator.
-std::uint64_t BadSensorMask(const StateMessage& s, bool* supply_bad) {
-  const int n = s.header.n_act;
-  *supply_bad = !PositiveFinite(s.p_c) || !PositiveFinite(s.p_r);
-  if (*supply_bad) return n == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << n) - 1;
-  std::uint64_t mask = 0;
-  for (int i = 0; i < n; ++i) {
-    const bool ok = s.valid[i] && PositiveFinite(s.p[i]) && PositiveFinite(s.v[i]) &&
-                    std::isfinite(s.v_dot[i]);
-    if (!ok) mask |= std::uint64_t{1} << i;
-  }
-  return mask;
 }
 
 // Reason text of a FAULT 1 naming the actuators whose episode just began.
@@ -198,7 +185,7 @@ void ProtocolSession::HandleState(const std::uint8_t* data, std::size_t size, Pe
 void ProtocolSession::UpdateBadSensors(const StateMessage& state, std::int64_t now_ns,
                                         SessionAction* action) {
   bool supply_bad = false;
-  const std::uint64_t bad = BadSensorMask(state, &supply_bad);
+  const std::uint64_t bad = BadSensorMask(state, state.header.n_act, &supply_bad);
   // An episode runs from an actuator's first bad STATE to its next good one;
   // only its start is reported. Starts the rate limit held back stay
   // pending while their episode lasts (one that ended needs no report: the

@@ -1,20 +1,8 @@
 #include "pneuma/runners/control/rig_plant.h"
 
-#include <cmath>
+#include "pneuma/hardware/protocol/sensor_validity.h"
 
 namespace pneuma {
-
-uint64_t BadSensorMask(const StateMessage& s, int n) {
-  const uint64_t all = n >= 64 ? ~0ull : ((1ull << n) - 1);
-  if (!(std::isfinite(s.p_c) && s.p_c > 0 && std::isfinite(s.p_r) && s.p_r > 0)) return all;
-  uint64_t mask = 0;
-  for (int a = 0; a < n; ++a) {
-    const bool ok = s.valid[a] && std::isfinite(s.p[a]) && s.p[a] > 0 && std::isfinite(s.v[a]) && s.v[a] > 0 &&
-                    std::isfinite(s.v_dot[a]);
-    if (!ok) mask |= 1ull << a;
-  }
-  return mask;
-}
 
 namespace {
 

@@ -9,10 +9,6 @@
 
 namespace pneuma {
 
-/// Per-actuator validity of a STATE as the protocol defines it (valid = 0,
-/// non-finite fields, p <= 0 or v <= 0; every actuator when p_c or p_r is bad).
-uint64_t BadSensorMask(const StateMessage& s, int n_act);
-
 std::unique_ptr<Plant> MakeRigPlant(const RigConfig& config);
 
 }  // namespace pneuma
