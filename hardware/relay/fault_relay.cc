@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "pneuma/common/signals.h"
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
@@ -34,8 +35,6 @@ constexpr std::size_t kBufferSize = kMaxDatagramSize + 64;  // room to see overs
 
 enum Dir : int { kUp = 0, kDown = 1 };
 
-std::atomic<int> g_relay_signal{0};
-extern "C" void OnRelaySignal(int sig) { g_relay_signal.store(sig); }
 
 /// Windows of a periodic fault (spikes, sensor bursts): one per interval,
 /// placed at (k + 1/2) intervals with a seeded jitter of +-1/4 interval.
@@ -112,7 +111,7 @@ class RelayRun {
   int Run();
 
  private:
-  bool StopRequested() const { return g_relay_signal.load() != 0 || (o_.stop && o_.stop->load()); }
+  bool StopRequested() const { return StopSignals::received() != 0 || (o_.stop && o_.stop->load()); }
   bool FaultsActive(std::int64_t now) const {
     return now >= faults_from_ && (faults_until_ == 0 || now < faults_until_);
   }
@@ -645,25 +644,14 @@ int RunRelay(const RelayOptions& options, RelaySummary* summary) {
   RelaySummary local;
   RelaySummary& s = summary ? *summary : local;
   s = RelaySummary{};
-  struct sigaction sa {}, old_int {}, old_term {};
-  if (options.install_signal_handlers) {
-    g_relay_signal.store(0);
-    sa.sa_handler = OnRelaySignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
-  }
   int code = kRelayExitRuntimeError;
   try {
+    const StopSignals signals(options.install_signal_handlers);
     auto run = std::make_unique<RelayRun>(options, s);  // large buffers: on the heap, not the stack
     code = run->Run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pneuma relay: error: %s\n", e.what());
     code = kRelayExitRuntimeError;
-  }
-  if (options.install_signal_handlers) {
-    sigaction(SIGINT, &old_int, nullptr);
-    sigaction(SIGTERM, &old_term, nullptr);
   }
   if (code != kRelayExitOk) return code;
   const std::string json = RelaySummaryJson(s);

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "pneuma/common/signals.h"
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/sim/in_process_driver.h"
 #include "pneuma/hardware/protocol/rate_limiter.h"
@@ -30,35 +31,6 @@ constexpr std::int64_t kWaitSliceUs = 20000;       // receive waits are cut in s
 constexpr std::int64_t kDeadlineMarginNs = 200000; // stop polling this long before a deadline; sleep the rest
 constexpr int kMaxFaultLines = 10;                 // controller FAULTs printed per code before going quiet
 
-std::atomic<int> g_signal{0};
-extern "C" void OnRigSignal(int sig) { g_signal.store(sig); }
-
-class SignalGuard {
- public:
-  explicit SignalGuard(bool install) : installed_(install) {
-    if (!installed_) return;
-    g_signal.store(0);
-    struct sigaction sa {};
-    sa.sa_handler = OnRigSignal;
-    sigemptyset(&sa.sa_mask);
-    sa.sa_flags = 0;  // no SA_RESTART: sleeps return early
-    sigaction(SIGINT, &sa, &old_int_);
-    sigaction(SIGTERM, &sa, &old_term_);
-  }
-  ~SignalGuard() {
-    if (!installed_) return;
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
-  }
-  SignalGuard(const SignalGuard&) = delete;
-  SignalGuard& operator=(const SignalGuard&) = delete;
-
- private:
-  bool installed_;
-  struct sigaction old_int_ {};
-  struct sigaction old_term_ {};
-};
-
 struct Outcome {
   int code;
   std::string message;
@@ -72,7 +44,7 @@ class RigRun {
 
  private:
   bool StopRequested() const {
-    if (g_signal.load() != 0) return true;
+    if (StopSignals::received() != 0) return true;
     return o_.stop != nullptr && o_.stop->load();
   }
   void DecodeError(DecodeResult r) {
@@ -534,7 +506,7 @@ int RunRig(const RigOptions& options, RigSummary* summary) {
   int code = kRigExitRuntimeError;
   bool ran = false;
   try {
-    SignalGuard guard(options.install_signal_handlers);
+    StopSignals guard(options.install_signal_handlers);
     RigRun run(options, s);
     code = run.Run();
     ran = s.hellos_sent > 0;

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <thread>
 
+#include "pneuma/common/signals.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/runners/cli/commands.h"
@@ -24,9 +25,6 @@
 
 namespace pneuma::cli {
 namespace {
-
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop.store(true); }
 
 struct MpcOptions {
   std::string solver = "boxddp";
@@ -105,15 +103,14 @@ void RunMpc(const MpcOptions& o) {
   } else {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  const StopSignals signals;
   UdpLoopOptions lo;
   lo.listen = FormatUdpUrl(listen);
   lo.duration_s = o.duration;
   lo.rate_hz = o.rate;
   lo.log_path = o.log;
   lo.synchronous_planning = o.sync;
-  lo.stop = &g_stop;
+  lo.stop = StopSignals::flag();
   lo.rt_priority = o.rt_priority;
   std::string host = FormatUdpUrl(PeerAddress{listen.ip, 0});
   host = host.substr(0, host.rfind(':'));
