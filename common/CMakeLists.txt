@@ -4,7 +4,7 @@
 file(GLOB common_headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
 pneuma_library(pneuma_common EXPORT_NAME common
   SOURCES output_guard.cc realtime_priority.cc signals.cc
-  PRIVATE_HEADERS yaml_reader.h)
+  PRIVATE_HEADERS yaml_reader.h cli_numbers.h)
 target_link_libraries(pneuma_common PRIVATE fmt::fmt)
 
 # pneuma_yaml: the one strict YAML reader (yaml_reader.h) of problem, rig,

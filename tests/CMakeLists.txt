@@ -22,7 +22,7 @@ function(pneuma_test_folder folder)
 endfunction()
 
 # Tests mirror the libraries: each folder links the library it tests.
-pneuma_test_folder(common pneuma_common pneuma_yaml yaml-cpp)
+pneuma_test_folder(common pneuma_common pneuma_yaml yaml-cpp CLI11::CLI11)
 pneuma_test_folder(models pneuma_models)
 pneuma_test_folder(problems pneuma_problems)
 pneuma_test_folder(solvers pneuma_solvers)

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/runners/bench/bench_suite.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
@@ -59,7 +60,7 @@ void AddBenchCommand(CLI::App& app) {
   cmd->add_option("--json", o->json, "Write every figure and the headline as JSON");
   cmd->add_option("--markdown", o->markdown, "Write the table as Markdown");
   cmd->add_option("--realtime-seconds", o->realtime_seconds, "Seconds per rate of the real-time figure (default 30)")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::PositiveSeconds());
   cmd->add_flag("--quick", o->quick, "Fewer repeats (smoke runs; figures are noisier)");
   cmd->add_flag("--list", o->list, "List the figures and exit");
   cmd->add_flag("--force", o->force, "Replace existing --json/--markdown files");

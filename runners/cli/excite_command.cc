@@ -7,6 +7,7 @@
 #include <iostream>
 #include <memory>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/loops/excite.h"
@@ -40,8 +41,11 @@ void AddExciteCommand(CLI::App& app) {
   cmd->add_option("--u-min", r.plan.u_min, "Low end of the command range: full vent [V]")->capture_default_str();
   cmd->add_option("--u-max", r.plan.u_max, "High end of the command range: full fill [V]")->capture_default_str();
   cmd->add_option("--levels", r.plan.steps.levels, "steps: command levels [V]");
-  cmd->add_option("--hold", r.plan.steps.hold_s, "steps: hold per level [s]")->capture_default_str();
+  cmd->add_option("--hold", r.plan.steps.hold_s, "steps: hold per level [s]")
+      ->check(cli::PositiveSeconds())
+      ->capture_default_str();
   cmd->add_option("--reset", r.plan.steps.reset_s, "steps: full vent / fill before each level [s]")
+      ->check(cli::NonNegativeSeconds())
       ->capture_default_str();
   cmd->add_flag("--no-shuffle", o->no_shuffle, "steps: keep the level order as given");
   cmd->add_option("--sweep-rate-center", r.plan.sweep.rate_center, "sweep: speed near u = 0 [V/s]")
@@ -50,20 +54,25 @@ void AddExciteCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--sweep-center", r.plan.sweep.center_halfwidth, "sweep: |u| below which the speed is the centre's [V]")
       ->capture_default_str();
-  cmd->add_option("--duration", r.plan.random.duration_s, "random: length [s]")->capture_default_str();
-  cmd->add_option("--cutoff", r.plan.random.cutoff_hz, "random: low-pass corner [Hz]")->capture_default_str();
+  cmd->add_option("--duration", r.plan.random.duration_s, "random: length [s]")
+      ->check(cli::PositiveSeconds())
+      ->capture_default_str();
+  cmd->add_option("--cutoff", r.plan.random.cutoff_hz, "random: low-pass corner [Hz]")
+      ->check(cli::PositiveHz())
+      ->capture_default_str();
   cmd->add_option("--amplitude", r.plan.random.amplitude, "random: level range +-A [V]")->capture_default_str();
   cmd->add_option("--wide-amplitude", r.plan.random.wide_amplitude, "random: wide level range [V]")
       ->capture_default_str();
   cmd->add_option("--wide-fraction", r.plan.random.wide_fraction, "random: share of wide levels [0, 1]")
       ->capture_default_str();
   cmd->add_option("--rate", r.rate_hz, "Rate announced in HELLO replies [Hz] (the plan follows the driver's rate)")
+      ->check(cli::PositiveHz())
       ->capture_default_str();
   cmd->add_option("--hello-timeout", r.hello_timeout_s, "Give up waiting for the driver's HELLO after [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::PositiveSeconds())
       ->capture_default_str();
   cmd->add_option("--idle-timeout", r.idle_timeout_s, "End with an error when the driver is silent for [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::PositiveSeconds())
       ->capture_default_str();
   cmd->add_option("--vent-ticks", r.vent_ticks, "Ticks of the vent command (-1 V) after the plan")
       ->check(CLI::NonNegativeNumber)

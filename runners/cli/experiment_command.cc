@@ -5,6 +5,7 @@
 #include <climits>
 #include <filesystem>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/loops/experiments.h"
@@ -16,7 +17,8 @@ void AddExperimentCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("experiment", "Run a real-time experiment: mpc-vs-pidf, robustness or hand");
   cmd->add_option("name", o->name, "mpc-vs-pidf | robustness | hand")->required();
   cmd->add_option("--out", o->out_dir, "Directory for NAME.jsonl (default out/experiments)");
-  cmd->add_option("--duration", o->duration_s, "Seconds of plant time (default: 6, 6, 60)");
+  cmd->add_option("--duration", o->duration_s, "Seconds of plant time (default: 6, 6, 60)")
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--solver", o->solver, "MPC solver backend (default boxddp)");
   auto force = std::make_shared<bool>(false);
   cmd->add_flag("--force", *force, "Replace an existing DIR/NAME.jsonl (an experiment's file holds its last run)");

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <thread>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/common/signals.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
@@ -170,8 +171,9 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--tolerance", o->tolerance, "Relative cost tolerance of a planner update (default 1e-6)");
   cmd->add_option("--disturbance-gain", o->disturbance_gain,
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
-  cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");
-  cmd->add_option("--rate", o->rate, "Loop rate announced in HELLO replies [Hz]");
+  cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)")
+      ->check(cli::NonNegativeSeconds());
+  cmd->add_option("--rate", o->rate, "Loop rate announced in HELLO replies [Hz]")->check(cli::PositiveHz());
   cmd->add_option("--rt-priority", o->rt_priority,
                   "SCHED_FIFO priority of the reply thread, 1..99 (default 20; 0: normal scheduling). "
                   "Without CAP_SYS_NICE a warning, and the normal policy")

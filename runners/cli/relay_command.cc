@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/hardware/relay/fault_relay.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
@@ -35,32 +36,32 @@ void AddRelayCommand(CLI::App& app) {
   cmd->add_option("--foreign", o->faults.foreign, "Probability a STATE is also sent from a foreign address")
       ->check(prob);
   cmd->add_option("--spike-every", o->faults.spike_every_s, "A delay spike per this many seconds (0: none)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--spike-length", o->faults.spike_length_s, "Length of a delay spike [s]")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::NonNegativeSeconds())
       ->capture_default_str();
   cmd->add_option("--spike-delay", o->faults.spike_delay_s, "Delay of every datagram in a spike [s]")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::NonNegativeSeconds())
       ->capture_default_str();
   cmd->add_option("--sensor-every", o->faults.sensor_every_s,
                   "A burst of bad sensor data (NaN, inf, <= 0, invalid, bad supply, out of range, bad valid byte; "
                   "in turn) per this many seconds (0: none)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--sensor-length", o->faults.sensor_length_s, "Length of a sensor burst [s]")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::NonNegativeSeconds())
       ->capture_default_str();
   cmd->add_option("--faults-from", o->faults.from_s, "Faults start this many seconds after the relay")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--faults-until", o->faults.until_s, "... and stop at this many (0: never)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--blackout", o->faults.blackout_s,
                   "The last S seconds before --faults-until lose every datagram (the rig vents)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--seed", o->faults.seed, "Seed of every random choice")->capture_default_str();
   cmd->add_option("--duration", o->duration_s, "Stop after this many seconds (0: at SIGINT / SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--rate", o->rate_hz, "Tick rate: a reply later than one tick counts late [Hz]")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::PositiveHz())
       ->capture_default_str();
   cmd->add_option("--u-min", o->u_min, "The controller's lower command bound [V]")->capture_default_str();
   cmd->add_option("--u-max", o->u_max, "The controller's upper command bound [V]")->capture_default_str();

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/hardware/sim/rig_config.h"
 #include "pneuma/hardware/rig/rig_process.h"
 #include "pneuma/runners/cli/commands.h"
@@ -86,7 +87,7 @@ void AddRigCommand(CLI::App& app) {
                      ->check(CLI::Range(1, 64))
                      ->capture_default_str();
   o->rate_opt = cmd->add_option("--rate", o->rate_hz, "Tick rate [Hz]")
-                    ->check(CLI::Range(1e-3, 1e5))
+                    ->check(cli::HzIn(1e-3, 1e5))
                     ->capture_default_str();
   o->mode_opt = cmd->add_option("--mode", o->mode, "hand (muscles on joints) or chamber (volume-locked chambers)")
                     ->check(CLI::IsMember({"hand", "chamber"}))
@@ -94,15 +95,15 @@ void AddRigCommand(CLI::App& app) {
   o->seed_opt = cmd->add_option("--seed", o->seed, "Seed of every noise source")->capture_default_str();
   cmd->add_flag("--lockstep", o->lockstep, "Wait for each COMMAND (plant clock) instead of running in real time");
   cmd->add_option("--duration", o->duration_s, "Stop after this much plant time [s] (0: no limit)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeSeconds());
   cmd->add_option("--ticks", o->ticks, "Stop after this many ticks (0: no limit)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--log", o->log_dir, "Write DIR/actuator_XX.csv (t,u,p,v,v_dot,p_c,p_r) every tick");
   cmd->add_option("--summary", o->summary_path, "Write the run summary as JSON to FILE");
   cmd->add_option("--hello-timeout", o->hello_timeout_s, "Give up waiting for the HELLO reply after [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::PositiveSeconds())
       ->capture_default_str();
   cmd->add_option("--tick-timeout", o->tick_timeout_s, "Lockstep: a tick without COMMAND ends after [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::PositiveSeconds())
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No start line and no summary on stderr");
   cmd->add_flag("--force", o->force, "Replace existing --log and --summary files");

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <memory>
 
+#include "pneuma/common/cli_numbers.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/sysid/sysid_run.h"
@@ -40,7 +41,7 @@ void AddSysidCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--report", o->run.report_dir, "Write report data, PNG figures, index.html and report.md here");
   cmd->add_option("--horizon", o->run.horizon_s, "Open-loop prediction horizon of the fit and the validation [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::PositiveSeconds())
       ->capture_default_str();
   cmd->add_option("--validation-stride", o->run.validation_stride, "Rows between validation window starts")
       ->check(CLI::PositiveNumber)
