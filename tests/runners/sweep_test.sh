@@ -70,7 +70,7 @@ bad() {  # bad NAME YAML TEXT...: the sweep fails and its message holds every TE
     grep -qF -- "$t" "$dir/err.txt" || { echo "$name: '$t' not in: $(cat "$dir/err.txt")"; exit 1; }
   done
 }
-bad duration 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: abc}\n' "closed_loop.duration_s" "got 'abc'"
+bad duration 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: abc}\n' "closed_loop.duration_s" "got abc"
 bad settle 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: 1, settle_s: 2}\n' "closed_loop.settle_s"
 bad infinite 'modes: [closed_loop]\nsweep: {horizon.N: [10]}\nclosed_loop: {duration_s: .inf}\n' "closed_loop.duration_s"
 bad modes 'modes: [[open_loop]]\nsweep: {horizon.N: [10]}\n' "modes" "got a sequence"
