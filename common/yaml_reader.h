@@ -24,9 +24,9 @@ namespace pneuma::yaml {
 /// A file larger than this is refused before it is read (the largest shipped
 /// file is a few kB).
 inline constexpr std::uintmax_t kMaxFileBytes = 16u << 20;
-/// Scalars, sequences, mappings and aliases in one document: the largest
-/// real file (a levels reference with a long schedule) has a few thousand;
-/// yaml-cpp's tree of this many takes about 60 MB.
+/// Scalars, sequences, mappings and aliases in one document: real files have
+/// at most a few thousand (a levels reference with a long schedule), and
+/// yaml-cpp's tree costs a few hundred bytes per node.
 inline constexpr std::size_t kMaxNodes = 100000;
 /// Sequences and mappings inside one another (real files: 4).
 inline constexpr int kMaxDepth = 64;
