@@ -12,6 +12,8 @@
 #include <iostream>
 #include <thread>
 
+#include "pneuma/common/cli_numbers.h"
+#include "pneuma/common/signals.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/runners/cli/commands.h"
@@ -24,9 +26,6 @@
 
 namespace pneuma::cli {
 namespace {
-
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop.store(true); }
 
 struct MpcOptions {
   std::string solver = "boxddp";
@@ -105,15 +104,14 @@ void RunMpc(const MpcOptions& o) {
   } else {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  const StopSignals signals;
   UdpLoopOptions lo;
   lo.listen = FormatUdpUrl(listen);
   lo.duration_s = o.duration;
   lo.rate_hz = o.rate;
   lo.log_path = o.log;
   lo.synchronous_planning = o.sync;
-  lo.stop = &g_stop;
+  lo.stop = StopSignals::flag();
   lo.rt_priority = o.rt_priority;
   std::string host = FormatUdpUrl(PeerAddress{listen.ip, 0});
   host = host.substr(0, host.rfind(':'));
@@ -173,8 +171,9 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--tolerance", o->tolerance, "Relative cost tolerance of a planner update (default 1e-6)");
   cmd->add_option("--disturbance-gain", o->disturbance_gain,
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
-  cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");
-  cmd->add_option("--rate", o->rate, "Loop rate announced in HELLO replies [Hz]");
+  cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)")
+      ->check(cli::NonNegativeSeconds());
+  cmd->add_option("--rate", o->rate, "Loop rate announced in HELLO replies [Hz]")->check(cli::PositiveHz());
   cmd->add_option("--rt-priority", o->rt_priority,
                   "SCHED_FIFO priority of the reply thread, 1..99 (default 20; 0: normal scheduling). "
                   "Without CAP_SYS_NICE a warning, and the normal policy")

@@ -4,9 +4,13 @@
 #include "pneuma/problems/problem_file.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -515,6 +519,34 @@ TEST(ProblemFileErrors, MissingFile) {
   EXPECT_CONTAINS(LoadErrorOf(dir.path().string()), "it is a directory");
 }
 
+// Issue 16: a 16.7 MB file whose description is one long flow sequence took
+// 3.9 GB and 28 s before its error. It is now refused from the event stream,
+// before yaml-cpp builds a tree, with the memory of the text itself.
+TEST(ProblemFileErrors, HugeFlowSequenceIsRefusedWithBoundedMemory) {
+  TempDir dir;
+  std::string text = "problem: chamber-sine\ndescription: [";
+  while (text.size() < 16700000) text += "1, ";
+  text += "1]\n";
+  const std::string path = dir.Write("huge.yaml", text);
+  text = std::string();
+  const std::string msg = LoadErrorOf(path);
+  EXPECT_CONTAINS(msg, path + ": YAML too large at line 2: expected at most 100000 values");
+  rusage ru{};
+  ASSERT_EQ(::getrusage(RUSAGE_SELF, &ru), 0);
+  EXPECT_LT(ru.ru_maxrss, 200 * 1024) << "peak RSS [kB]";  // Linux: kilobytes
+}
+
+TEST(ProblemFileErrors, OnlyRegularFilesAreRead) {
+  TempDir dir;
+  const fs::path fifo = dir.path() / "fifo.yaml";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_CONTAINS(LoadErrorOf(fifo.string()), "fifo.yaml: cannot read the problem file: not a regular file");
+  EXPECT_CONTAINS(LoadErrorOf("/dev/zero"), "/dev/zero: cannot read the problem file: not a regular file");
+  const std::string big = dir.Write("big.yaml", "");
+  fs::resize_file(big, (16u << 20) + 1);
+  EXPECT_CONTAINS(LoadErrorOf(big), "cannot read the problem file: file too large (16777217 bytes");
+}
+
 TEST(ProblemFileErrors, EmptyDocument) {
   EXPECT_CONTAINS(ErrorOf(""), "bad.yaml: empty document");
   EXPECT_CONTAINS(ErrorOf("# nothing but a comment\n"), "bad.yaml: empty document");
@@ -687,6 +719,38 @@ TEST(ProblemFileExamples, InvalidFilesAreRejectedWithTheirKey) {
     EXPECT_CONTAINS(msg, kTestData + file + ": ");
     EXPECT_CONTAINS(msg, expect);
   }
+}
+
+}  // namespace
+}  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+// docs/problem-file-keys.md is generated from the loader's key table: a key
+// added, removed or re-ranged in the loader fails here until the page is
+// regenerated (PNEUMA_UPDATE_DOCS=1 build/tests/test_problems --gtest_filter='*KeyReference*').
+TEST(ProblemFileKeyReference, CommittedPageMatchesTheLoadersTable) {
+  const std::string generated = ProblemFileKeysMarkdown();
+  const fs::path page = fs::path(PNEUMA_SOURCE_DIR) / "docs" / "problem-file-keys.md";
+  if (const char* update = std::getenv("PNEUMA_UPDATE_DOCS"); update && std::string(update) == "1")
+    std::ofstream(page) << generated;
+  std::ifstream in(page);
+  const std::string committed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(committed, generated) << page << " is stale: regenerate it with PNEUMA_UPDATE_DOCS=1 "
+                                  << "build/tests/test_problems --gtest_filter='*KeyReference*'";
+}
+
+// The page lists what the loader takes: every top-level key it names is accepted,
+// and a key it does not name is refused.
+TEST(ProblemFileKeyReference, PageKeysAreTheAcceptedKeys) {
+  const std::string md = ProblemFileKeysMarkdown();
+  for (const char* key : {"`horizon.N`", "`model.thinplate.gas.kappa`", "`reference.levels_rad`", "`hand.seed`"})
+    EXPECT_CONTAINS(md, key);
+  EXPECT_CONTAINS(md, "| `horizon.N` | integer |  | 1 .. 1000000 | `100` |");
+  EXPECT_CONTAINS(md, "| `horizon.dt` | number | s | > 0 | `0.005` |");
+  EXPECT_EQ(md.find("`horizon.M`"), std::string::npos);
+  EXPECT_CONTAINS(ErrorOf("horizon: {dtt: 3}\n"), "horizon.dtt: unknown key; did you mean 'dt'? valid keys at horizon: N, dt, t0");
 }
 
 }  // namespace
