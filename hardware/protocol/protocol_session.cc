@@ -32,12 +32,20 @@ std::uint64_t BadSensorMask(const StateMessage& s, bool* supply_bad) {
   return mask;
 }
 
-// Reason text of a FAULT 1 naming the actuators whose episode just began.
+// Reason text of a FAULT 1 naming the actuators whose episode it reports,
+// after the count of episodes held back since the previous FAULT 1 (first,
+// so a long actuator list cannot truncate it away).
 // Written into a stack buffer: the reply path does not allocate.
-void BadSensorReason(std::uint64_t new_mask, bool supply_bad, FaultMessage* fault) {
+void BadSensorReason(std::uint64_t new_mask, bool supply_bad, std::uint64_t held_back,
+                     FaultMessage* fault) {
   char text[kMaxReasonLength + 1];
-  int len = std::snprintf(text, sizeof text, "bad sensor data%s; actuators",
+  int len = std::snprintf(text, sizeof text, "bad sensor data%s; ",
                           supply_bad ? " (p_c or p_r not finite and positive)" : "");
+  if (held_back > 0)
+    len += std::snprintf(text + len, sizeof text - static_cast<std::size_t>(len),
+                         "%llu episode(s) held back by the rate limit since the last FAULT 1; ",
+                         static_cast<unsigned long long>(held_back));
+  len += std::snprintf(text + len, sizeof text - static_cast<std::size_t>(len), "actuators");
   for (int i = 0; i < kMaxActuators && len < static_cast<int>(kMaxReasonLength); ++i) {
     if ((new_mask >> i) & 1u)
       len += std::snprintf(text + len, sizeof text - static_cast<std::size_t>(len), " %d", i);
@@ -57,12 +65,14 @@ const char* DropReasonName(DropReason reason) {
     case DropReason::kNoRun: return "no_run";
     case DropReason::kOtherPeer: return "other_peer";
     case DropReason::kWrongNAct: return "wrong_n_act";
+    case DropReason::kImplausible: return "implausible";
   }
   return "unknown";
 }
 
 std::uint64_t SessionCounters::Dropped() const {
-  std::uint64_t n = wrong_type + no_run + other_peer + wrong_n_act + faults_other_peer;
+  std::uint64_t n = wrong_type + no_run + other_peer + wrong_n_act + faults_other_peer +
+                   implausible_seq + implausible_time;
   for (std::uint64_t m : malformed) n += m;
   return n;
 }
@@ -71,15 +81,19 @@ ProtocolSession::ProtocolSession(const SessionSettings& settings)
     : settings_(settings),
       drop_faults_(settings.protocol_fault_interval_ns),
       hello_faults_(settings.hello_fault_interval_ns),
-      sensor_faults_(settings.sensor_fault_interval_ns) {
+      busy_faults_(settings.busy_fault_interval_ns) {
+  sensor_faults_.fill(RateLimiter(settings.sensor_fault_interval_ns));
   if (settings.n_act < 1 || settings.n_act > kMaxActuators)
     throw std::invalid_argument("ProtocolSession: n_act must be in 1..64, got " +
                                 std::to_string(settings.n_act));
   if (!PositiveFinite(settings.rate_hz))
     throw std::invalid_argument("ProtocolSession: rate_hz must be finite and positive");
   if (settings.protocol_fault_interval_ns < 0 || settings.hello_fault_interval_ns < 0 ||
-      settings.sensor_fault_interval_ns < 0)
+      settings.sensor_fault_interval_ns < 0 || settings.busy_fault_interval_ns < 0)
     throw std::invalid_argument("ProtocolSession: FAULT rate-limit intervals must be >= 0");
+  if (settings.lease_ns <= 0) throw std::invalid_argument("ProtocolSession: the run lease must be > 0");
+  if (!(std::isfinite(settings.tick_s) && settings.tick_s >= 0.0))
+    throw std::invalid_argument("ProtocolSession: tick_s must be finite and >= 0");
 }
 
 SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size,
@@ -111,38 +125,30 @@ void ProtocolSession::HandleHello(const std::uint8_t* data, std::size_t size, Pe
   HelloMessage hello;
   DecodeHello(data, size, &hello);  // cannot fail: HELLO has no payload checks beyond the header
   const Header& h = hello.header;
-  if (h.n_act != settings_.n_act) {
-    // The one n_act mismatch that is answered: the driver must learn what we
-    // expect. Rate-limited on its own limiter (a driver retrying HELLO still
-    // hears within a second; a flood of HELLOs from spoofed sources is not
-    // amplified into a flood of FAULTs). The current run is left as it was.
-    ++counters_.hellos_rejected;
-    if (!hello_faults_.Allow(now_ns)) {
-      ++counters_.hello_faults_suppressed;
-      return;
-    }
-    ++counters_.protocol_faults_sent;
-    char text[96];
-    const int len = std::snprintf(text, sizeof text, "HELLO n_act %u, controller expects %d",
-                                  static_cast<unsigned>(h.n_act), settings_.n_act);
-    action->send_fault = true;
-    action->fault = MakeFault(kFaultProtocolError, h.seq,
-                              static_cast<std::uint16_t>(settings_.n_act), h.t_ns,
-                              std::string_view(text, static_cast<std::size_t>(len)));
-    return;
+  if (h.n_act != settings_.n_act) return RefuseHello(HelloRefusal::kWrongNAct, h, now_ns, action);
+  // One tick (the run's): the planner's dt must be the driver's period.
+  if (settings_.tick_s > 0.0 && !(PositiveFinite(hello.rate_hz) &&
+                                  std::fabs(hello.rate_hz * settings_.tick_s - 1.0) <= 1e-9)) {
+    hello_rate_ = hello.rate_hz;
+    return RefuseHello(HelloRefusal::kWrongRate, h, now_ns, action);
   }
-  // A new run, whoever sends it: new time base, new sequence baseline, new
-  // bad-sensor episodes (a sensor still bad is reported again).
+  // The run lease: while the peer's run is live, nobody else may open one.
+  if (in_run_ && from != peer_ && run_live(now_ns))
+    return RefuseHello(HelloRefusal::kBusy, h, now_ns, action);
+  // A new run: new time base, new sequence baseline, new bad-sensor
+  // episodes (a sensor still bad is reported again).
   ++counters_.hellos_accepted;
   in_run_ = true;
   peer_ = from;
   peer_rate_hz_ = hello.rate_hz;
   t_ns_hello_ = h.t_ns;
+  lease_from_ns_ = now_ns;
   has_state_ = false;
   last_seq_ = 0;
   plant_time_s_ = 0.0;
   bad_mask_ = 0;
   unreported_mask_ = 0;
+  held_back_episodes_ = 0;
 
   action->new_run = true;
   action->reply = SessionReply::kHello;
@@ -151,6 +157,70 @@ void ProtocolSession::HandleHello(const std::uint8_t* data, std::size_t size, Pe
   action->hello.header.flags = 0;
   action->hello.header.t_ns = h.t_ns;
   action->hello.rate_hz = settings_.rate_hz;
+}
+
+void ProtocolSession::RefuseHello(HelloRefusal why, const Header& h, std::int64_t now_ns,
+                                  SessionAction* action) {
+  // The current run is left as it was. Each refusal kind has its own limiter:
+  // a driver retrying HELLO still hears within a second, and a flood of
+  // HELLOs from spoofed sources is not amplified into a flood of FAULTs.
+  action->hello_refused = why;
+  const bool busy = why == HelloRefusal::kBusy;
+  ++(busy ? counters_.hellos_busy : counters_.hellos_rejected);
+  if (why == HelloRefusal::kWrongRate) ++counters_.hellos_wrong_rate;
+  if (!(busy ? busy_faults_ : hello_faults_).Allow(now_ns)) {
+    ++(busy ? counters_.busy_faults_suppressed : counters_.hello_faults_suppressed);
+    return;
+  }
+  char text[kMaxReasonLength + 1];
+  int len;
+  if (why == HelloRefusal::kWrongRate) {
+    ++counters_.protocol_faults_sent;
+    const double dt = settings_.tick_s;
+    if (PositiveFinite(hello_rate_))
+      len = std::snprintf(text, sizeof text,
+                          "problem dt %g s but the run ticks at %g Hz (%g s): set horizon.dt: %g "
+                          "or run the rig at %g Hz",
+                          dt, hello_rate_, 1.0 / hello_rate_, 1.0 / hello_rate_, 1.0 / dt);
+    else
+      len = std::snprintf(text, sizeof text,
+                          "HELLO rate_hz %g is not a positive rate; the problem ticks at %g Hz (dt %g s)",
+                          hello_rate_, 1.0 / dt, dt);
+    len = std::min(len, static_cast<int>(kMaxReasonLength));
+  } else if (busy) {
+    ++counters_.busy_faults_sent;
+    len = std::snprintf(text, sizeof text,
+                        "busy: another driver's run is live; retry HELLO every 0.25 s");
+  } else {
+    // The one n_act mismatch that is answered: the driver must learn what we expect.
+    ++counters_.protocol_faults_sent;
+    len = std::snprintf(text, sizeof text, "HELLO n_act %u, controller expects %d",
+                        static_cast<unsigned>(h.n_act), settings_.n_act);
+  }
+  action->send_fault = true;
+  action->fault = MakeFault(busy ? kFaultBusy : kFaultProtocolError, h.seq,
+                            static_cast<std::uint16_t>(settings_.n_act), h.t_ns,
+                            std::string_view(text, static_cast<std::size_t>(len)));
+}
+
+bool ProtocolSession::run_live(std::int64_t now_ns) const {
+  return in_run_ && now_ns - lease_from_ns_ < settings_.lease_ns;
+}
+
+// Spec "Plausibility": a seq or t_ns far ahead of the run's would freeze the
+// sequence tracking or end the run early; such a STATE counts as a drop.
+bool ProtocolSession::Implausible(const Header& h) {
+  if (has_state_ && SeqNewer(h.seq, last_seq_) && h.seq - last_seq_ > kMaxSeqJump) {
+    ++counters_.implausible_seq;
+    return true;
+  }
+  const std::uint64_t ref = has_state_ ? latest_.header.t_ns : t_ns_hello_;
+  const std::uint64_t ahead = h.t_ns - ref;  // modular: "behind" is a huge value, tested below
+  if (ahead < 0x8000000000000000ull && ahead > kMaxTimeJumpNs) {
+    ++counters_.implausible_time;
+    return true;
+  }
+  return false;
 }
 
 void ProtocolSession::HandleState(const std::uint8_t* data, std::size_t size, PeerAddress from,
@@ -167,6 +237,11 @@ void ProtocolSession::HandleState(const std::uint8_t* data, std::size_t size, Pe
   if (from != peer_) return Drop(DropReason::kOtherPeer, DecodeResult::kOk, &h, now_ns, action);
   if (h.n_act != settings_.n_act)
     return Drop(DropReason::kWrongNAct, DecodeResult::kOk, &h, now_ns, action);
+  if (Implausible(h)) {
+    action->drop = DropReason::kImplausible;  // counted by Implausible; never answered
+    return;
+  }
+  lease_from_ns_ = now_ns;  // a valid STATE from the peer renews the lease
 
   if (!has_state_ || SeqNewer(h.seq, last_seq_)) {
     ++counters_.states_newer;
@@ -200,26 +275,50 @@ void ProtocolSession::UpdateBadSensors(const StateMessage& state, std::int64_t n
   bool supply_bad = false;
   const std::uint64_t bad = BadSensorMask(state, &supply_bad);
   // An episode runs from an actuator's first bad STATE to its next good one;
-  // only its start is reported. Starts the rate limit held back stay
-  // pending while their episode lasts (one that ended needs no report: the
-  // COMMAND flags carried it).
+  // only its start is reported, at most once per actuator per interval.
+  // Starts the limit held back are counted (the next FAULT 1 says how many)
+  // and stay pending while their episode lasts; one that ended needs no
+  // report: the COMMAND flags carried it.
   const std::uint64_t started = bad & ~bad_mask_;
   bad_mask_ = bad;
+  std::uint64_t ready = 0;
+  for (std::uint64_t m = bad; m != 0; m &= m - 1) {
+    const int i = __builtin_ctzll(m);
+    const bool open = sensor_faults_[static_cast<std::size_t>(i)].Ready(now_ns);
+    if (open) ready |= std::uint64_t{1} << i;
+    if (!open && ((started >> i) & 1u)) {
+      ++held_back_episodes_;
+      ++counters_.bad_sensor_faults_suppressed;
+    }
+  }
   counters_.bad_sensor_episodes += static_cast<std::uint64_t>(PopCount(started));
   unreported_mask_ = (unreported_mask_ | started) & bad;
-  if (unreported_mask_ == 0) return;
-  if (!sensor_faults_.Ready(now_ns)) {
-    // Count each held-back FAULT once, when its episodes begin, not per tick.
-    if (started != 0) ++counters_.bad_sensor_faults_suppressed;
-    return;
-  }
-  sensor_faults_.Allow(now_ns);
+  const std::uint64_t report = unreported_mask_ & ready;
+  if (report == 0) return;
+  for (std::uint64_t m = report; m != 0; m &= m - 1)
+    sensor_faults_[static_cast<std::size_t>(__builtin_ctzll(m))].Allow(now_ns);
   ++counters_.bad_sensor_faults_sent;
   action->send_fault = true;
   action->fault = MakeFault(kFaultBadSensor, state.header.seq, state.header.n_act,
                             state.header.t_ns, {});
-  BadSensorReason(unreported_mask_, supply_bad, &action->fault);
-  unreported_mask_ = 0;
+  BadSensorReason(report, supply_bad, held_back_episodes_, &action->fault);
+  held_back_episodes_ = 0;
+  unreported_mask_ &= ~report;
+}
+
+Header ProtocolSession::ShutdownCommandHeader() const {
+  Header h{MessageType::kCommand};
+  h.seq = has_state_ ? latest_.header.seq : 0;
+  h.t_ns = has_state_ ? latest_.header.t_ns : t_ns_hello_;
+  h.n_act = static_cast<std::uint16_t>(settings_.n_act);
+  h.flags = kCommandFlagSafeValue;
+  return h;
+}
+
+FaultMessage ProtocolSession::ShutdownFault(std::string_view reason) const {
+  return MakeFault(kFaultShutdown, has_state_ ? latest_.header.seq : 0,
+                   static_cast<std::uint16_t>(settings_.n_act),
+                   has_state_ ? latest_.header.t_ns : t_ns_hello_, reason);
 }
 
 void ProtocolSession::HandleFault(const std::uint8_t* data, std::size_t size, PeerAddress from,
@@ -256,7 +355,7 @@ void ProtocolSession::Drop(DropReason reason, DecodeResult decode, const Header*
       break;
     case DropReason::kNoRun:
       ++counters_.no_run;
-      what = "STATE before HELLO";
+      what = kNoRunReason.data();  // the driver's cue to reconnect (DriverLink)
       break;
     case DropReason::kOtherPeer:
       ++counters_.other_peer;
@@ -266,6 +365,7 @@ void ProtocolSession::Drop(DropReason reason, DecodeResult decode, const Header*
       ++counters_.wrong_n_act;
       what = "n_act differs from the controller's";
       break;
+    case DropReason::kImplausible:  // counted by Implausible, never answered
     case DropReason::kNone:
       return;
   }
@@ -283,6 +383,73 @@ void ProtocolSession::Drop(DropReason reason, DecodeResult decode, const Header*
       kFaultProtocolError, authentic ? authentic->seq : 0,
       static_cast<std::uint16_t>(settings_.n_act), authentic ? authentic->t_ns : 0,
       std::string_view(text, std::min(static_cast<std::size_t>(len), kMaxReasonLength)));
+}
+
+DriverLink::DriverLink(const DriverLinkSettings& settings) : settings_(settings) {
+  if (settings.hello_interval_ns <= 0 || settings.busy_retry_ns <= 0 ||
+      settings.reconnect_after_ticks < 1)
+    throw std::invalid_argument(
+        "DriverLink: HELLO intervals must be > 0 and reconnect_after_ticks >= 1");
+}
+
+bool DriverLink::reconnecting() const {
+  return connected_ && (no_run_fault_ || unserved_ticks_ >= settings_.reconnect_after_ticks);
+}
+
+bool DriverLink::HelloDue(std::int64_t now_ns) const {
+  if (!connected_) return !any_sent_ || now_ns >= next_hello_ns_;
+  if (!reconnecting()) return false;
+  return !in_episode_ || now_ns - last_hello_ns_ >= settings_.hello_interval_ns;
+}
+
+void DriverLink::HelloSent(std::uint32_t seq, std::int64_t now_ns) {
+  if (!in_episode_) episode_first_seq_ = seq;
+  in_episode_ = true;
+  any_sent_ = true;
+  next_seq_ = seq + 1;
+  last_hello_ns_ = now_ns;
+  next_hello_ns_ = now_ns + settings_.hello_interval_ns;
+}
+
+bool DriverLink::OnHelloReply(std::uint32_t seq) {
+  // Ours are episode_first_seq_ .. next_seq_ - 1 (serial arithmetic).
+  if (!in_episode_ || seq - episode_first_seq_ >= next_seq_ - episode_first_seq_) return false;
+  if (connected_) ++reconnects_;
+  connected_ = true;
+  in_episode_ = false;
+  no_run_fault_ = false;
+  shutdown_ = false;
+  unserved_ticks_ = 0;
+  return true;
+}
+
+bool DriverLink::OnFault(const FaultMessage& fault, std::int64_t now_ns) {
+  switch (fault.code) {
+    case kFaultBusy:
+      ++busy_;
+      // Opening: try again sooner than the no-reply retry. Reconnecting
+      // keeps its 0.5 s limit.
+      if (!connected_) next_hello_ns_ = std::min(next_hello_ns_, now_ns + settings_.busy_retry_ns);
+      return false;
+    case kFaultProtocolError:
+      if (connected_ && fault.Reason().find(kNoRunReason) != std::string_view::npos)
+        no_run_fault_ = true;
+      return false;
+    case kFaultShutdown:
+      shutdown_ = true;
+      return true;
+    default: return false;
+  }
+}
+
+void DriverLink::OnTick(bool served) {
+  if (served) {
+    unserved_ticks_ = 0;
+    no_run_fault_ = false;
+    in_episode_ = false;
+    return;
+  }
+  if (unserved_ticks_ < settings_.reconnect_after_ticks) ++unserved_ticks_;
 }
 
 }  // namespace pneuma

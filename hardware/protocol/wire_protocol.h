@@ -29,6 +29,8 @@ inline constexpr std::uint32_t kFaultBadSensor = 1;
 inline constexpr std::uint32_t kFaultPlannerFailure = 2;
 inline constexpr std::uint32_t kFaultWatchdog = 3;
 inline constexpr std::uint32_t kFaultProtocolError = 4;
+inline constexpr std::uint32_t kFaultBusy = 5;      ///< another peer's run (or commander) is live
+inline constexpr std::uint32_t kFaultShutdown = 6;  ///< the controller has stopped
 
 enum class MessageType : std::uint16_t { kState = 1, kCommand = 2, kHello = 3, kFault = 4 };
 

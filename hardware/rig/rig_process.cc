@@ -22,6 +22,7 @@
 #include "pneuma/hardware/sim/sim_rig.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
+#include "pneuma/hardware/protocol/protocol_session.h"
 
 namespace pneuma {
 namespace {
@@ -91,6 +92,9 @@ class RigRun {
     if (size == 0 || socket_->SendTo(data, size, controller_) != UdpStatus::kOk) ++s_.send_errors;
   }
   int Hello();
+  void SendHello();
+  void MaybeReconnect();
+  static int FaultSlot(std::uint32_t code) { return code >= 1 && code <= 6 ? static_cast<int>(code) : 0; }
   void SendState(std::uint32_t seq, std::uint64_t t_ns);
   // Handles one datagram received during the run; true when it is the valid
   // COMMAND of the current tick (now in held_).
@@ -106,6 +110,11 @@ class RigRun {
   std::unique_ptr<UdpSocket> socket_;
   std::unique_ptr<RigLog> log_;
   std::unique_ptr<DriverWatchdog> watchdog_;
+  std::unique_ptr<DriverLink> link_;
+  std::uint32_t hello_seq_ = 0;
+  bool reopened_ = false;  // a reconnect HELLO was answered since the flag was cleared
+  bool end_run_ = false;   // lockstep: FAULT 6 ends the run
+  bool reconnect_told_ = false;
   RateLimiter watchdog_faults_;
   PeerAddress controller_{};
   int n_ = 0;
@@ -118,17 +127,40 @@ class RigRun {
   HelloMessage hello_;
   double held_[kMaxActuators];
   double applied_[kMaxActuators];
-  int fault_lines_[5] = {0, 0, 0, 0, 0};
+  int fault_lines_[7] = {0, 0, 0, 0, 0, 0, 0};
   LatencyHistogram jitter_;
   LatencyHistogram plant_;
 };
 
+void RigRun::SendHello() {
+  const std::int64_t now = MonoNs();
+  hello_.header.seq = hello_seq_;
+  hello_.header.n_act = static_cast<std::uint16_t>(n_);
+  hello_.header.flags = 0;
+  // The driver's clock: plant time in lockstep, so a reconnect's HELLO is
+  // stamped after the first one (the replayed-HELLO rule).
+  hello_.header.t_ns = o_.lockstep ? static_cast<std::uint64_t>(rig_->now_ns()) : static_cast<std::uint64_t>(now);
+  hello_.rate_hz = o_.config.rate_hz;
+  Send(tx_, EncodeHello(hello_, tx_, sizeof tx_));
+  link_->HelloSent(hello_seq_++, now);
+  ++s_.hellos_sent;
+}
+
+void RigRun::MaybeReconnect() {
+  if (!link_->HelloDue(MonoNs())) return;
+  if (link_->reconnecting() && !reconnect_told_) {
+    reconnect_told_ = true;  // once per reconnect episode
+    if (!o_.quiet)
+      std::fprintf(stderr, "pneuma rig: no run at the controller (restarted?); re-sending HELLO every %.3g s\n",
+                   o_.hello_interval_s);
+  }
+  SendHello();
+}
+
 int RigRun::Hello() {
   const std::int64_t start = MonoNs();
   const std::int64_t give_up = start + static_cast<std::int64_t>(o_.hello_timeout_s * 1e9);
-  const std::int64_t interval = std::max<std::int64_t>(1000000, static_cast<std::int64_t>(o_.hello_interval_s * 1e9));
-  std::int64_t next_send = start;
-  std::uint32_t seq = 0;
+  bool told_busy = false;
   for (;;) {
     if (StopRequested()) {
       std::fprintf(stderr, "pneuma rig: interrupted while waiting for the controller's HELLO reply\n");
@@ -136,26 +168,18 @@ int RigRun::Hello() {
       return kRigExitOk;
     }
     std::int64_t now = MonoNs();
-    if (now >= next_send) {
-      hello_.header.seq = seq++;
-      hello_.header.n_act = static_cast<std::uint16_t>(n_);
-      hello_.header.flags = 0;
-      hello_.header.t_ns = o_.lockstep ? 0 : static_cast<std::uint64_t>(now);
-      hello_.rate_hz = o_.config.rate_hz;
-      Send(tx_, EncodeHello(hello_, tx_, sizeof tx_));
-      ++s_.hellos_sent;
-      next_send += interval;
-    }
+    if (link_->HelloDue(now)) SendHello();
     if (now >= give_up) {
       std::fprintf(stderr,
-                   "pneuma rig: error: no HELLO reply from the controller at %s within %.3g s (%llu HELLOs sent); "
+                   "pneuma rig: error: no HELLO reply from the controller at %s within %.3g s (%llu HELLOs sent%s); "
                    "is the controller running and listening there?\n",
                    FormatUdpUrl(controller_).c_str(), o_.hello_timeout_s,
-                   static_cast<unsigned long long>(s_.hellos_sent));
+                   static_cast<unsigned long long>(s_.hellos_sent),
+                   told_busy ? "; it answered FAULT 5: busy with another driver's run" : "");
       return kRigExitNoController;
     }
-    const std::int64_t wait_ns = std::min(next_send, give_up) - now;
-    const UdpRecvResult r = socket_->RecvFrom(rx_, sizeof rx_, std::clamp<std::int64_t>(wait_ns / 1000, 1, kWaitSliceUs));
+    const UdpRecvResult r =
+        socket_->RecvFrom(rx_, sizeof rx_, std::clamp<std::int64_t>((give_up - now) / 1000, 1, kWaitSliceUs));
     if (!Received(r)) continue;
     if (r.from != controller_) {
       ++s_.other_peer;
@@ -172,12 +196,20 @@ int RigRun::Hello() {
         continue;
       }
       ++s_.controller_faults;
-      ++s_.controller_faults_by_code[fault_.code <= 4 ? fault_.code : 0];
+      ++s_.controller_faults_by_code[FaultSlot(fault_.code)];
+      link_->OnFault(fault_, MonoNs());
       if (fault_.code == kFaultProtocolError) {
         std::fprintf(stderr,
                      "pneuma rig: error: the controller rejected HELLO (n_act %d, rate %g Hz) with FAULT 4: %.*s\n",
                      n_, o_.config.rate_hz, static_cast<int>(fault_.reason_len), fault_.reason.data());
         return kRigExitBadInput;
+      }
+      if (fault_.code == kFaultBusy) {
+        if (!told_busy && !o_.quiet)
+          std::fprintf(stderr, "pneuma rig: controller busy (FAULT 5: %.*s); retrying HELLO every 0.25 s\n",
+                       static_cast<int>(fault_.reason_len), fault_.reason.data());
+        told_busy = true;
+        continue;
       }
       std::fprintf(stderr, "pneuma rig: controller FAULT code %u before the run: %.*s\n", fault_.code,
                    static_cast<int>(fault_.reason_len), fault_.reason.data());
@@ -192,13 +224,13 @@ int RigRun::Hello() {
       DecodeError(dr);
       continue;
     }
-    if (reply.header.seq >= seq) {  // not one of ours (ours are 0..seq-1)
-      ++s_.wrong_type;
-      continue;
-    }
     if (reply.header.n_act != n_) {
       std::fprintf(stderr, "pneuma rig: error: the controller runs %u actuators, the rig %d\n", reply.header.n_act, n_);
       return kRigExitBadInput;
+    }
+    if (!link_->OnHelloReply(reply.header.seq)) {  // not one of ours
+      ++s_.wrong_type;
+      continue;
     }
     if (!o_.quiet && std::isfinite(reply.rate_hz) && std::fabs(reply.rate_hz - o_.config.rate_hz) > 1e-9)
       std::fprintf(stderr, "pneuma rig: note: controller rate %g Hz, rig rate %g Hz\n", reply.rate_hz,
@@ -227,9 +259,14 @@ void RigRun::HandleFault(std::size_t size) {
     ++s_.wrong_n_act;
     return;
   }
-  const int slot = fault_.code >= 1 && fault_.code <= 4 ? static_cast<int>(fault_.code) : 0;
+  const int slot = FaultSlot(fault_.code);
   ++s_.controller_faults;
   ++s_.controller_faults_by_code[slot];
+  if (link_->OnFault(fault_, MonoNs())) {
+    s_.shutdown_received = true;
+    end_run_ = o_.lockstep;  // a lockstep rig would wait for the next COMMAND forever
+  }
+  MaybeReconnect();  // FAULT 4 "STATE before HELLO": at once
   if (fault_lines_[slot] < kMaxFaultLines) {
     ++fault_lines_[slot];
     std::fprintf(stderr, "pneuma rig: controller FAULT code %u (seq %u): %.*s%s\n", fault_.code, fault_.header.seq,
@@ -256,8 +293,18 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
     HandleFault(size);
     return false;
   }
-  if (h.type == MessageType::kHello) {  // a late reply to a retried HELLO
-    ++s_.wrong_type;
+  if (h.type == MessageType::kHello) {
+    HelloMessage reply;
+    if (const DecodeResult dr = DecodeHello(rx_, size, &reply); dr != DecodeResult::kOk) {
+      DecodeError(dr);
+    } else if (reply.header.n_act == n_ && link_->OnHelloReply(reply.header.seq)) {
+      reopened_ = true;  // the controller (restarted?) took the run up again
+      reconnect_told_ = false;
+      s_.reconnects = link_->reconnects();
+      if (!o_.quiet) std::fprintf(stderr, "pneuma rig: reconnected: the controller answered HELLO\n");
+    } else {
+      ++s_.wrong_type;  // a late reply to a retried HELLO
+    }
     return false;
   }
   if (const DecodeResult dr = DecodeCommand(rx_, size, &command_); dr != DecodeResult::kOk) {
@@ -302,6 +349,9 @@ void RigRun::ApplyAndAdvance(const double* u, double command_offset_s) {
 // plant now with the held command, or the safe value once tripped.
 void RigRun::CloseTick(bool served, double command_offset_s) {
   if (!served) ++s_.missed_ticks;
+  link_->OnTick(served);
+  if (served) reconnect_told_ = false;
+  MaybeReconnect();
   const WatchdogTick tick = watchdog_->OnTick();
   // FAULT 3 once per trip, and at most one per watchdog_fault_interval_s: a
   // link that flaps trips often, and STATE flag bit 0 carries safe mode
@@ -371,6 +421,9 @@ int RigRun::Run() {
   try {
     rig_ = std::make_unique<SimRig>(o_.config);
     watchdog_ = std::make_unique<DriverWatchdog>(o_.watchdog);
+    DriverLinkSettings ls;
+    ls.hello_interval_ns = std::max<std::int64_t>(1000000, static_cast<std::int64_t>(o_.hello_interval_s * 1e9));
+    link_ = std::make_unique<DriverLink>(ls);
     watchdog_faults_ = RateLimiter(static_cast<std::int64_t>(o_.watchdog_fault_interval_s * 1e9));
     socket_ = std::make_unique<UdpSocket>(o_.bind);
     if (!o_.log_dir.empty()) log_ = std::make_unique<RigLog>(o_.log_dir, o_.config.n_act);
@@ -416,7 +469,7 @@ int RigRun::Run() {
     bool interrupted = false;
     if (o_.lockstep) {
       SendState(seq, static_cast<std::uint64_t>(rig_->now_ns()));
-      const std::int64_t give_up = MonoNs() + tick_timeout;
+      std::int64_t give_up = MonoNs() + tick_timeout;
       while (!served) {
         const std::int64_t left = give_up - MonoNs();
         if (left <= 0) break;
@@ -430,9 +483,16 @@ int RigRun::Run() {
           served = true;
           ApplyAndAdvance(held_, 0.0);
         }
+        if (end_run_) break;
+        if (reopened_) {  // the new run has not seen this tick's STATE: send it again
+          reopened_ = false;
+          SendState(seq, static_cast<std::uint64_t>(rig_->now_ns()));
+          give_up = MonoNs() + tick_timeout;
+        }
       }
-      if (interrupted) break;
+      if (interrupted || (end_run_ && !served)) break;
       CloseTick(served, 0.0);
+      if (end_run_) break;
       continue;
     }
     // Real time: absolute deadlines.
@@ -484,7 +544,7 @@ void PrintSummary(const RigSummary& s) {
              "pneuma rig: {} ticks in {:.3f} s ({:.0f} ticks/s, {}){}\n"
              "  commands in time {}, missed ticks {}, late {}, duplicate {}, clamped values {}\n"
              "  watchdog trips {} (FAULT 3 sent {}, rate-limited {}), vented ticks {}, controller faults {} "
-             "(code 1: {}, 2: {}, 3: {}, 4: {}, other: {})\n"
+             "(code 1: {}, 2: {}, 3: {}, 4: {}, 5: {}, 6: {}, other: {}), reconnects {}{}\n"
              "  dropped: malformed {}, wrong type {}, wrong n_act {}, other peer {}; send errors {}\n"
              "  jitter p50/p99/max {}; plant step p50/p99/max {:.0f}/{:.0f}/{:.0f} us; log rows {}\n",
              s.ticks, s.wall_s, s.ticks_per_s, s.lockstep ? "lockstep" : "real time",
@@ -492,7 +552,9 @@ void PrintSummary(const RigSummary& s) {
              s.duplicate_commands, s.clamped_commands, s.watchdog_trips, s.watchdog_faults_sent,
              s.watchdog_faults_suppressed, s.vented_ticks, s.controller_faults,
              s.controller_faults_by_code[1], s.controller_faults_by_code[2], s.controller_faults_by_code[3],
-             s.controller_faults_by_code[4], s.controller_faults_by_code[0], s.decode_errors, s.wrong_type,
+             s.controller_faults_by_code[4], s.controller_faults_by_code[5], s.controller_faults_by_code[6],
+             s.controller_faults_by_code[0], s.reconnects, s.shutdown_received ? ", ended by the controller's FAULT 6" : "",
+             s.decode_errors, s.wrong_type,
              s.wrong_n_act, s.other_peer, s.send_errors, jitter, s.plant_p50_us, s.plant_p99_us, s.plant_max_us,
              s.log_rows);
   if (s.integration_failures > 0)
@@ -512,14 +574,15 @@ std::string RigSummaryJson(const RigSummary& s) {
       "\"states_sent\":{},\"commands_in_time\":{},\"missed_ticks\":{},\"late_commands\":{},"
       "\"duplicate_commands\":{},\"clamped_commands\":{},\"watchdog_trips\":{},\"watchdog_faults_sent\":{},"
       "\"watchdog_faults_suppressed\":{},\"vented_ticks\":{},"
-      "\"controller_faults\":{},\"controller_faults_by_code\":{{\"1\":{},\"2\":{},\"3\":{},\"4\":{},\"other\":{}}},"
+      "\"controller_faults\":{},\"controller_faults_by_code\":{{\"1\":{},\"2\":{},\"3\":{},\"4\":{},\"5\":{},\"6\":{},\"other\":{}}},"
+      "\"reconnects\":{},\"shutdown_received\":{},"
       "\"decode_errors\":{},\"decode_errors_by_reason\":{{{}}},\"oversized\":{},\"wrong_type\":{},\"wrong_n_act\":{},\"other_peer\":{},\"send_errors\":{},"
       "\"integration_failures\":{},\"log_rows\":{},\"jitter_us\":{},\"plant_us\":{{\"p50\":{},\"p99\":{},"
       "\"max\":{}}},\"wall_s\":{},\"ticks_per_s\":{},\"stopped_by_signal\":{}}}",
       s.lockstep, s.n_act, s.rate_hz, s.bound, s.hellos_sent, s.ticks, s.states_sent, s.commands_in_time,
       s.missed_ticks, s.late_commands, s.duplicate_commands, s.clamped_commands, s.watchdog_trips,
       s.watchdog_faults_sent, s.watchdog_faults_suppressed, s.vented_ticks, s.controller_faults, f[1], f[2], f[3],
-      f[4], f[0], s.decode_errors, by_reason, s.oversized, s.wrong_type,
+      f[4], f[5], f[6], f[0], s.reconnects, s.shutdown_received, s.decode_errors, by_reason, s.oversized, s.wrong_type,
       s.wrong_n_act, s.other_peer, s.send_errors, s.integration_failures, s.log_rows,
       s.jitter_measured ? fmt::format("{{\"p50\":{},\"p99\":{},\"max\":{}}}", s.jitter_p50_us, s.jitter_p99_us,
                                       s.jitter_max_us)

@@ -16,6 +16,13 @@
 // watchdog_fault_interval_s, the rest counted; the next valid COMMAND ends it).
 // COMMANDs answering an older seq are late (counted, not applied). Malformed
 // datagrams are counted and ignored; controller FAULTs are logged on stderr.
+// Reconnect (spec "Run lease, reconnect and shutdown"): a FAULT 5 (busy)
+// while opening retries HELLO every 0.25 s until hello_timeout_s; in the
+// run, FAULT 4 "STATE before HELLO" or 20 ticks without a valid COMMAND make
+// the rig re-send HELLO at most every 0.5 s (ticking on, in safe mode once
+// the watchdog fires) until a reply re-opens the run, so a controller
+// restarted on the same port picks it up. FAULT 6 (shutdown) ends a lockstep
+// run (exit 0); a real-time rig keeps its safe state and reconnect loop.
 // The end (tick / duration limit, SIGINT / SIGTERM, or the stop flag) vents
 // every valve: the last log row has u = safe value. The tick loop does not
 // allocate. In real time the plant advances exactly one tick per deadline;
@@ -41,7 +48,7 @@ struct RigOptions {
   std::int64_t ticks = 0;                   ///< stop after this many ticks (0: no limit); the first limit wins
   std::string log_dir;                      ///< per-actuator CSV logs here (empty: none)
   std::string summary_path;                 ///< the summary as JSON here (empty: none)
-  double hello_interval_s = 0.5;            ///< HELLO retry period [s]
+  double hello_interval_s = 0.5;            ///< HELLO retry period, and the reconnect limit [s]
   double hello_timeout_s = 10.0;            ///< give up waiting for the HELLO reply [s]
   double tick_timeout_s = 1.0;              ///< lockstep: wait for a COMMAND at most this long per tick [s]
   WatchdogSettings watchdog;                ///< trip after 3 ticks, safe value -1 V
@@ -74,7 +81,9 @@ struct RigSummary {
   std::uint64_t watchdog_faults_suppressed = 0;  ///< trips whose FAULT 3 the rate limit held back
   std::uint64_t vented_ticks = 0;        ///< ticks the watchdog applied the safe value to every valve
   std::uint64_t controller_faults = 0;                   ///< FAULTs received
-  std::array<std::uint64_t, 5> controller_faults_by_code{};  ///< [1..4] by code, [0] unknown codes
+  std::array<std::uint64_t, 7> controller_faults_by_code{};  ///< [1..6] by code, [0] unknown codes
+  std::uint64_t reconnects = 0;          ///< runs re-opened by a HELLO reply after a reconnect
+  bool shutdown_received = false;        ///< FAULT 6 arrived (a lockstep run ended on it)
   std::uint64_t decode_errors = 0;       ///< malformed datagrams (any Decode* failure, or oversized)
   std::array<std::uint64_t, kDecodeResultCount> decode_errors_by_reason{};  ///< by DecodeResult
   std::uint64_t oversized = 0;           ///< datagrams larger than any protocol message (in decode_errors)

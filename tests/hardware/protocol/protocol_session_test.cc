@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <string>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -143,11 +145,133 @@ TEST_F(SessionTest, StateFromAnotherPeerIsDropped) {
   EXPECT_EQ(Send(StateBytes(2, 0)).reply, SessionReply::kCommand);
 }
 
-TEST_F(SessionTest, NewHelloFromAnotherPeerMovesTheRun) {
+// Spec "Run lease": another peer's HELLO during a live run is refused with
+// FAULT 5 and changes nothing (this was a one-datagram hijack before).
+TEST_F(SessionTest, HelloFromAnotherPeerDuringALiveRunIsBusyAndChangesNothing) {
   Send(HelloBytes(1, 0));
-  Send(HelloBytes(1, 0), kStranger);
+  Send(StateBytes(5, 1000));
+  SessionAction a = Send(HelloBytes(1, 0), kStranger);
+  EXPECT_FALSE(a.new_run);
+  EXPECT_EQ(a.reply, SessionReply::kNone);
+  EXPECT_EQ(a.hello_refused, HelloRefusal::kBusy);
+  ASSERT_TRUE(a.send_fault);
+  EXPECT_EQ(a.fault.code, kFaultBusy);
+  EXPECT_EQ(a.to, kStranger);
+  EXPECT_EQ(a.fault.header.seq, 1u);
+  EXPECT_EQ(session_.peer(), kDriver);
+  EXPECT_EQ(session_.runs(), 1u);
+  EXPECT_EQ(session_.hello_t_ns(), 0u);
+  // A burst: one FAULT 5 per second, the rest counted.
+  int faults = 0;
+  for (int i = 0; i < 100; ++i) faults += Send(HelloBytes(2 + i, 99), kStranger).send_fault;
+  EXPECT_EQ(faults, 0);
+  EXPECT_EQ(session_.counters().hellos_busy, 101u);
+  EXPECT_EQ(session_.counters().busy_faults_sent, 1u);
+  EXPECT_EQ(session_.counters().busy_faults_suppressed, 100u);
+  // The run is still the driver's, and it renews its lease with every STATE.
+  for (std::uint32_t seq = 6; seq < 30; ++seq) {
+    now_ns_ += kRunLeaseNs / 2;
+    EXPECT_EQ(Send(StateBytes(seq, 1000 + seq)).reply, SessionReply::kCommand);
+    EXPECT_FALSE(Send(HelloBytes(1, 0), kStranger).new_run);
+  }
+  EXPECT_EQ(Send(StateBytes(30, 2000), kStranger).drop, DropReason::kOtherPeer);
+  EXPECT_EQ(session_.latest_state().header.seq, 29u);
+}
+
+TEST_F(SessionTest, ALapsedLeaseLetsAnotherPeerOpenTheRun) {
+  Send(HelloBytes(1, 0));
+  Send(StateBytes(2, 1000));
+  now_ns_ += kRunLeaseNs - 2000;  // 1 us before the lease ends
+  EXPECT_TRUE(session_.run_live(now_ns_));
+  EXPECT_FALSE(Send(HelloBytes(1, 0), kStranger).new_run);
+  now_ns_ += 1000;  // the driver died 0.25 s ago
+  EXPECT_FALSE(session_.run_live(now_ns_ + 1000));
+  EXPECT_TRUE(Send(HelloBytes(1, 0), kStranger).new_run);
+  EXPECT_EQ(session_.peer(), kStranger);
   EXPECT_EQ(Send(StateBytes(2, 0)).drop, DropReason::kOtherPeer);
   EXPECT_EQ(Send(StateBytes(2, 0), kStranger).reply, SessionReply::kCommand);
+}
+
+TEST_F(SessionTest, BeforeItsFirstStateARunIsLiveForALeaseAfterItsHello) {
+  Send(HelloBytes(1, 0));
+  now_ns_ += kRunLeaseNs / 2;
+  EXPECT_EQ(Send(HelloBytes(1, 0), kStranger).hello_refused, HelloRefusal::kBusy);
+  now_ns_ += kRunLeaseNs / 2;
+  EXPECT_TRUE(Send(HelloBytes(1, 0), kStranger).new_run);
+}
+
+TEST_F(SessionTest, TheRunsOwnPeerMayRestartItsRunAtAnyTime) {
+  Send(HelloBytes(1, 0));
+  Send(StateBytes(2, 1000));
+  const SessionAction a = Send(HelloBytes(7, 5000));
+  EXPECT_TRUE(a.new_run);
+  EXPECT_EQ(session_.hello_t_ns(), 5000u);
+  EXPECT_EQ(session_.counters().hellos_busy, 0u);
+}
+
+// Spec "Plausibility": dropped, counted, never answered, no effect on the run.
+TEST_F(SessionTest, ASeqJumpBeyond65536IsImplausible) {
+  Send(HelloBytes(1, 0));
+  Send(StateBytes(10, 1000));
+  SessionAction a = Send(StateBytes(10 + kMaxSeqJump + 1, 2000));
+  EXPECT_EQ(a.drop, DropReason::kImplausible);
+  EXPECT_EQ(a.reply, SessionReply::kNone);
+  EXPECT_FALSE(a.send_fault);
+  EXPECT_EQ(session_.counters().implausible_seq, 1u);
+  EXPECT_EQ(session_.latest_state().header.seq, 10u);
+  // Exactly 65536 ahead is still plausible; the tracking went on.
+  a = Send(StateBytes(10 + kMaxSeqJump, 3000));
+  EXPECT_TRUE(a.state_advanced);
+  EXPECT_TRUE(Send(StateBytes(11 + kMaxSeqJump, 4000)).state_advanced);
+  EXPECT_EQ(session_.counters().Dropped(), 1u);
+}
+
+TEST_F(SessionTest, AClockJumpBeyond60SecondsIsImplausibleAndCannotEndTheRun) {
+  Send(HelloBytes(1, 5 * kSecond));
+  // Before the first STATE the HELLO's t_ns is the reference.
+  SessionAction a = Send(StateBytes(1, 5 * kSecond + kMaxTimeJumpNs + 1));
+  EXPECT_EQ(a.drop, DropReason::kImplausible);
+  EXPECT_FALSE(session_.has_state());
+  EXPECT_TRUE(Send(StateBytes(1, 6 * kSecond)).state_advanced);
+  // A forged huge t_ns would have moved plant time past any duration.
+  a = Send(StateBytes(2, ~std::uint64_t{0} / 2));
+  EXPECT_EQ(a.drop, DropReason::kImplausible);
+  EXPECT_FALSE(a.send_fault);
+  EXPECT_DOUBLE_EQ(session_.plant_time(), 1.0);
+  EXPECT_EQ(session_.counters().implausible_time, 2u);
+  // Exactly 60 s ahead of the newest accepted STATE is plausible.
+  a = Send(StateBytes(3, 6 * kSecond + kMaxTimeJumpNs));
+  EXPECT_TRUE(a.state_advanced);
+  EXPECT_DOUBLE_EQ(session_.plant_time(), 61.0);
+}
+
+TEST_F(SessionTest, ImplausibleStatesDoNotRenewTheLease) {
+  Send(HelloBytes(1, 0));
+  Send(StateBytes(1, 1000));
+  for (int i = 0; i < 10; ++i) {
+    now_ns_ += kRunLeaseNs / 4;
+    Send(StateBytes(1000000 + i, 2000));
+  }
+  EXPECT_FALSE(session_.run_live(now_ns_));
+  EXPECT_TRUE(Send(HelloBytes(1, 0), kStranger).new_run);
+}
+
+TEST_F(SessionTest, ShutdownPairEchoesTheNewestStateAndIsAllSafe) {
+  Send(HelloBytes(1, 0));
+  Send(StateBytes(41, 7000));
+  Send(StateBytes(40, 6000));  // older: not the newest
+  const Header h = session_.ShutdownCommandHeader();
+  EXPECT_EQ(h.type, MessageType::kCommand);
+  EXPECT_EQ(h.seq, 41u);
+  EXPECT_EQ(h.t_ns, 7000u);
+  EXPECT_EQ(h.n_act, kNAct);
+  EXPECT_EQ(h.flags, kCommandFlagSafeValue);
+  const FaultMessage f = session_.ShutdownFault("controller stopped");
+  EXPECT_EQ(f.code, kFaultShutdown);
+  EXPECT_EQ(f.header.seq, 41u);
+  EXPECT_EQ(f.Reason(), "controller stopped");
+  std::uint8_t buf[kMaxDatagramSize];
+  EXPECT_GT(EncodeFault(f, buf, sizeof buf), 0u);
 }
 
 TEST_F(SessionTest, StateWithWrongNActIsDropped) {
@@ -397,24 +521,68 @@ TEST_F(SessionTest, Fault1IsRateLimitedAndHeldBackEpisodesAreReportedLater) {
   EXPECT_EQ(session_.counters().bad_sensor_faults_sent, 1u);
   EXPECT_EQ(session_.counters().bad_sensor_faults_suppressed, 49u);
 
-  // An episode held back that lasts is reported once the limit allows,
-  // naming its actuator; one that ended by then is not (the COMMAND flags
-  // carried it).
-  now_ns_ += kSecond;
+  // The limit is per actuator: another actuator's episode is reported at
+  // once, naming only it, and saying how many were held back meanwhile.
   StateMessage s = GoodState(seq++, 0);
   s.p[1] = -1.0;
-  ASSERT_TRUE(Send(Encode(s)).send_fault);  // actuator 1, at once
+  SessionAction a = Send(Encode(s));
+  ASSERT_TRUE(a.send_fault);
+  EXPECT_NE(a.fault.Reason().find("actuators 1"), std::string_view::npos) << a.fault.Reason();
+  EXPECT_NE(a.fault.Reason().find("49 episode(s) held back"), std::string_view::npos) << a.fault.Reason();
+  // Actuator 0 starts again within its second: held back; it lasts, so it
+  // is reported once its limit opens, with the count; actuator 1 (still
+  // bad, already reported) is not named again.
   s = GoodState(seq++, 0);
   s.p[1] = -1.0;
-  s.p[2] = std::numeric_limits<double>::quiet_NaN();  // actuator 2 starts, held back
+  s.valid[0] = false;
   EXPECT_FALSE(Send(Encode(s)).send_fault);
   now_ns_ += kSecond;
   s.header.seq = seq++;
-  const SessionAction a = Send(Encode(s));  // still bad, limit open: reported now
+  a = Send(Encode(s));
   ASSERT_TRUE(a.send_fault);
-  EXPECT_NE(a.fault.Reason().find(" 2"), std::string_view::npos) << a.fault.Reason();
-  EXPECT_EQ(a.fault.Reason().find(" 1"), std::string_view::npos) << a.fault.Reason();
-  EXPECT_EQ(a.safe_mask, 0b110u);
+  EXPECT_NE(a.fault.Reason().find("1 episode(s) held back"), std::string_view::npos) << a.fault.Reason();
+  EXPECT_NE(a.fault.Reason().find("actuators 0"), std::string_view::npos) << a.fault.Reason();
+  EXPECT_EQ(a.fault.Reason().find(" 1", a.fault.Reason().find("actuators")), std::string_view::npos)
+      << a.fault.Reason();
+  EXPECT_EQ(a.safe_mask, 0b011u);
+  // Nothing held back since: the next report has no count.
+  now_ns_ += kSecond;
+  s = GoodState(seq++, 0);
+  Send(Encode(s));
+  s.header.seq = seq++;
+  s.valid[2] = false;
+  a = Send(Encode(s));
+  ASSERT_TRUE(a.send_fault);
+  EXPECT_EQ(a.fault.Reason().find("held back"), std::string_view::npos) << a.fault.Reason();
+}
+
+TEST_F(SessionTest, Fault1IsAtMostOncePerActuatorPerSecond) {
+  Send(HelloBytes(1, 0));
+  // Three actuators flap out of phase at 200 Hz for 3 s: at most 3 FAULT 1s
+  // per actuator-second, each naming actuators whose limit was open.
+  std::uint32_t seq = 1;
+  std::array<std::int64_t, kNAct> last{};
+  std::array<int, kNAct> reports{};
+  for (int i = 0; i < 600; ++i) {
+    StateMessage s = GoodState(seq++, 0);
+    for (int k = 0; k < kNAct; ++k) s.valid[k] = (i + k) % 3 != 0;
+    now_ns_ += kSecond / 200 - 1000;
+    const SessionAction a = Send(Encode(s));
+    if (!a.send_fault) continue;
+    const std::string_view r = a.fault.Reason();
+    const std::string_view list = r.substr(r.find("actuators") + 9);
+    for (int k = 0; k < kNAct; ++k) {
+      if (list.find(" " + std::to_string(k)) == std::string_view::npos) continue;
+      if (reports[k]++ > 0) {
+        EXPECT_GE(now_ns_ - last[k], kSecond) << k;
+      }
+      last[k] = now_ns_;
+    }
+  }
+  for (int k = 0; k < kNAct; ++k) {
+    EXPECT_GE(reports[k], 2) << k;
+    EXPECT_LE(reports[k], 3) << k;
+  }
 }
 
 TEST_F(SessionTest, FaultsAreNeverAnsweredAndOnlyThePeersCount) {
@@ -489,6 +657,123 @@ TEST(ProtocolSessionNames, DropReasonNames) {
   EXPECT_STREQ(DropReasonName(DropReason::kNone), "none");
   EXPECT_STREQ(DropReasonName(DropReason::kOtherPeer), "other_peer");
   EXPECT_STREQ(DropReasonName(DropReason::kWrongNAct), "wrong_n_act");
+}
+
+
+// One tick (issue 12): a controller planning at dt refuses a run at another rate.
+TEST(ProtocolSessionTick, AHelloAtAnotherRateThanTheProblemsDtIsRefusedNamingBoth) {
+  SessionSettings st;
+  st.n_act = kNAct;
+  st.rate_hz = 400.0;
+  st.tick_s = 0.0025;
+  ProtocolSession session(st);
+  HelloMessage m;
+  m.header.n_act = kNAct;
+  m.rate_hz = 200.0;
+  Bytes b(kMaxDatagramSize);
+  b.resize(EncodeHello(m, b.data(), b.size()));
+  SessionAction a = session.Handle(b.data(), b.size(), kDriver, 0);
+  EXPECT_FALSE(a.new_run);
+  EXPECT_EQ(a.hello_refused, HelloRefusal::kWrongRate);
+  ASSERT_TRUE(a.send_fault);
+  EXPECT_EQ(a.fault.code, kFaultProtocolError);
+  EXPECT_EQ(a.fault.Reason(),
+            "problem dt 0.0025 s but the run ticks at 200 Hz (0.005 s): set horizon.dt: 0.005 or run the rig at 400 Hz");
+  EXPECT_EQ(session.counters().hellos_wrong_rate, 1u);
+  EXPECT_FALSE(session.in_run());
+  // Within 1e-9 relative: the same tick.
+  m.rate_hz = 400.0 * (1 + 5e-10);
+  b.resize(kMaxDatagramSize);
+  b.resize(EncodeHello(m, b.data(), b.size()));
+  EXPECT_TRUE(session.Handle(b.data(), b.size(), kDriver, 1).new_run);
+  // A non-positive rate is named as such.
+  m.rate_hz = 0.0;
+  b.resize(kMaxDatagramSize);
+  b.resize(EncodeHello(m, b.data(), b.size()));
+  a = session.Handle(b.data(), b.size(), kStranger, 2 * kSecond);
+  ASSERT_TRUE(a.send_fault);
+  EXPECT_NE(a.fault.Reason().find("not a positive rate"), std::string_view::npos) << a.fault.Reason();
+}
+
+// Driver side of "Run lease, reconnect and shutdown", on a fake clock.
+constexpr std::int64_t kMs = 1000000;
+
+TEST(DriverLink, OpensWithHelloRetriesAfterHalfASecondAndSoonerWhenBusy) {
+  DriverLink link;
+  EXPECT_TRUE(link.HelloDue(0));
+  link.HelloSent(0, 0);
+  EXPECT_FALSE(link.HelloDue(499 * kMs));
+  EXPECT_TRUE(link.HelloDue(500 * kMs));
+  link.HelloSent(1, 500 * kMs);
+  // FAULT 5: the next HELLO 0.25 s later, not 0.5 s.
+  EXPECT_FALSE(link.OnFault(MakeFault(kFaultBusy, 1, 1, 0, "busy"), 510 * kMs));
+  EXPECT_EQ(link.busy_faults(), 1u);
+  EXPECT_FALSE(link.HelloDue(759 * kMs));
+  EXPECT_TRUE(link.HelloDue(760 * kMs));
+  link.HelloSent(2, 760 * kMs);
+  EXPECT_FALSE(link.OnHelloReply(7));  // not one of ours
+  EXPECT_FALSE(link.connected());
+  EXPECT_TRUE(link.OnHelloReply(1));   // a reply to an earlier retry counts
+  EXPECT_TRUE(link.connected());
+  EXPECT_FALSE(link.HelloDue(10000 * kMs));
+  EXPECT_EQ(link.reconnects(), 0u);
+}
+
+TEST(DriverLink, ReconnectsOnStateBeforeHelloAtMostEveryHalfSecond) {
+  DriverLink link;
+  link.HelloSent(0, 0);
+  ASSERT_TRUE(link.OnHelloReply(0));
+  link.OnTick(true);
+  // A FAULT 4 of another kind does not start a reconnect; "STATE before HELLO" does.
+  link.OnFault(MakeFault(kFaultProtocolError, 0, 1, 0, "dropped: n_act differs"), kMs);
+  EXPECT_FALSE(link.reconnecting());
+  link.OnFault(MakeFault(kFaultProtocolError, 0, 1, 0, "dropped: STATE before HELLO"), kMs);
+  EXPECT_TRUE(link.reconnecting());
+  EXPECT_TRUE(link.HelloDue(kMs));
+  link.HelloSent(1, kMs);
+  EXPECT_FALSE(link.HelloDue(kMs + 499 * kMs));
+  EXPECT_TRUE(link.HelloDue(kMs + 500 * kMs));
+  link.HelloSent(2, kMs + 500 * kMs);
+  EXPECT_TRUE(link.OnHelloReply(2));
+  EXPECT_FALSE(link.reconnecting());
+  EXPECT_EQ(link.reconnects(), 1u);
+}
+
+TEST(DriverLink, ReconnectsAfterTwentyUnservedTicksAndAValidCommandEndsIt) {
+  DriverLink link;
+  link.HelloSent(0, 0);
+  ASSERT_TRUE(link.OnHelloReply(0));
+  for (int i = 0; i < 19; ++i) link.OnTick(false);
+  EXPECT_FALSE(link.HelloDue(kSecond));
+  link.OnTick(false);
+  EXPECT_TRUE(link.reconnecting());
+  EXPECT_TRUE(link.HelloDue(kSecond));
+  link.HelloSent(1, kSecond);
+  link.OnTick(true);  // the old controller answers again
+  EXPECT_FALSE(link.reconnecting());
+  EXPECT_FALSE(link.HelloDue(3 * kSecond));
+}
+
+TEST(DriverLink, ShutdownIsReportedAndAReconnectClearsIt) {
+  DriverLink link;
+  link.HelloSent(0, 0);
+  ASSERT_TRUE(link.OnHelloReply(0));
+  EXPECT_TRUE(link.OnFault(MakeFault(kFaultShutdown, 0, 1, 0, "controller stopped"), kMs));
+  EXPECT_TRUE(link.shutdown_received());
+  for (int i = 0; i < 20; ++i) link.OnTick(false);
+  ASSERT_TRUE(link.HelloDue(kSecond));
+  link.HelloSent(1, kSecond);
+  EXPECT_TRUE(link.OnHelloReply(1));
+  EXPECT_FALSE(link.shutdown_received());
+}
+
+TEST(DriverLink, RejectsInvalidSettings) {
+  DriverLinkSettings s;
+  s.busy_retry_ns = 0;
+  EXPECT_THROW(DriverLink{s}, std::invalid_argument);
+  s = DriverLinkSettings{};
+  s.reconnect_after_ticks = 0;
+  EXPECT_THROW(DriverLink{s}, std::invalid_argument);
 }
 
 }  // namespace

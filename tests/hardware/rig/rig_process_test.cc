@@ -235,7 +235,7 @@ TEST(RigProcess, RandomDatagramsAreCountedAndIgnored) {
   rig.join();
   ASSERT_EQ(code, kRigExitOk);
   EXPECT_EQ(summary.ticks, 60u);
-  EXPECT_EQ(summary.commands_in_time, 60u);
+  EXPECT_EQ(summary.commands_in_time, 60u) << RigSummaryJson(summary);
   EXPECT_EQ(summary.watchdog_trips, 0u);
   EXPECT_GE(summary.decode_errors, 60u * 2);
   EXPECT_EQ(seen.seqs.size(), 60u);
