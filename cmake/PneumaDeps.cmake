@@ -20,6 +20,8 @@ find_package(fmt QUIET)
 pneuma_require(fmt_FOUND libfmt-dev "fmt")
 find_package(ZLIB QUIET)
 pneuma_require(ZLIB_FOUND zlib1g-dev "zlib (CRC-32 of the wire protocol)")
+pkg_check_modules(SODIUM QUIET IMPORTED_TARGET libsodium)
+pneuma_require(SODIUM_FOUND libsodium-dev "libsodium (HMAC-SHA-256 tags of the authenticated control link)")
 find_package(Threads REQUIRED)
 
 find_package(SUNDIALS 6 QUIET)

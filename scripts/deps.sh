@@ -6,7 +6,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev coinor-libipopt-dev libsundials-dev libsuitesparse-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
-  libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
+  libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev libsodium-dev
   python3-matplotlib python3-numpy python3-pandas python3-pytest python3-dev pybind11-dev
 )
 missing=()

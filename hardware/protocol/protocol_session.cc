@@ -66,13 +66,15 @@ const char* DropReasonName(DropReason reason) {
     case DropReason::kOtherPeer: return "other_peer";
     case DropReason::kWrongNAct: return "wrong_n_act";
     case DropReason::kImplausible: return "implausible";
+    case DropReason::kUnauthenticated: return "unauthenticated";
+    case DropReason::kReplayedHello: return "replayed_hello";
   }
   return "unknown";
 }
 
 std::uint64_t SessionCounters::Dropped() const {
   std::uint64_t n = wrong_type + no_run + other_peer + wrong_n_act + faults_other_peer +
-                   implausible_seq + implausible_time;
+                   implausible_seq + implausible_time + unauthenticated + replayed_hellos;
   for (std::uint64_t m : malformed) n += m;
   return n;
 }
@@ -104,9 +106,15 @@ SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size
   // checks (one more CRC over <= 1648 bytes, about a microsecond) in
   // exchange for decoders that cannot be called on an unchecked header.
   Header header;
-  const DecodeResult r = DecodeHeader(data, size, &header);
+  const DecodeResult r = DecodeHeader(data, size, &header, settings_.key);
+  if (r == DecodeResult::kUnauthenticated) {
+    ++counters_.unauthenticated;
+    action.drop = DropReason::kUnauthenticated;
+    return action;
+  }
   if (r != DecodeResult::kOk) {
-    Drop(DropReason::kMalformed, r, nullptr, now_ns, &action);
+    // With a key nothing unauthenticated is answered, not even a FAULT 4.
+    Drop(DropReason::kMalformed, r, nullptr, now_ns, &action, settings_.key == nullptr);
     return action;
   }
   switch (header.type) {
@@ -123,8 +131,15 @@ SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size
 void ProtocolSession::HandleHello(const std::uint8_t* data, std::size_t size, PeerAddress from,
                                   std::int64_t now_ns, SessionAction* action) {
   HelloMessage hello;
-  DecodeHello(data, size, &hello);  // cannot fail: HELLO has no payload checks beyond the header
+  DecodeHello(data, size, &hello, settings_.key);  // cannot fail: no payload checks beyond the header
   const Header& h = hello.header;
+  // A replayed HELLO of the peer's must not restart its live run (with a
+  // key the HELLO is authentic, so its t_ns is the driver's clock).
+  if (settings_.key && in_run_ && from == peer_ && run_live(now_ns) && h.t_ns <= t_ns_hello_) {
+    ++counters_.replayed_hellos;
+    action->drop = DropReason::kReplayedHello;
+    return;
+  }
   if (h.n_act != settings_.n_act) return RefuseHello(HelloRefusal::kWrongNAct, h, now_ns, action);
   // One tick (the run's): the planner's dt must be the driver's period.
   if (settings_.tick_s > 0.0 && !(PositiveFinite(hello.rate_hz) &&
@@ -226,11 +241,12 @@ bool ProtocolSession::Implausible(const Header& h) {
 void ProtocolSession::HandleState(const std::uint8_t* data, std::size_t size, PeerAddress from,
                                   std::int64_t now_ns, SessionAction* action) {
   Header& h = scratch_.header;
-  const DecodeResult r = DecodeState(data, size, &scratch_);
+  const DecodeResult r = DecodeState(data, size, &scratch_, settings_.key);
   // The header is authentic whenever the CRC passed, even if a valid byte
   // was bad; the rejection can then echo its seq.
   if (r != DecodeResult::kOk) {
-    Drop(DropReason::kMalformed, r, r == DecodeResult::kBadValid ? &h : nullptr, now_ns, action);
+    Drop(DropReason::kMalformed, r, r == DecodeResult::kBadValid ? &h : nullptr, now_ns, action,
+         settings_.key == nullptr || r == DecodeResult::kBadValid);
     return;
   }
   if (!in_run_) return Drop(DropReason::kNoRun, DecodeResult::kOk, &h, now_ns, action);
@@ -324,7 +340,7 @@ FaultMessage ProtocolSession::ShutdownFault(std::string_view reason) const {
 void ProtocolSession::HandleFault(const std::uint8_t* data, std::size_t size, PeerAddress from,
                                   std::int64_t now_ns, SessionAction* action) {
   FaultMessage fault;
-  DecodeFault(data, size, &fault);  // cannot fail: DecodeHeader checked reason_len
+  DecodeFault(data, size, &fault, settings_.key);  // cannot fail: DecodeHeader checked reason_len
   // FAULTs are never answered (spec: no loops, no amplification), and only
   // the run's peer is listened to: a stranger's FAULT is counted and ignored.
   if (!in_run_ || from != peer_) {
@@ -365,7 +381,9 @@ void ProtocolSession::Drop(DropReason reason, DecodeResult decode, const Header*
       ++counters_.wrong_n_act;
       what = "n_act differs from the controller's";
       break;
-    case DropReason::kImplausible:  // counted by Implausible, never answered
+    case DropReason::kImplausible:  // counted where detected, never answered
+    case DropReason::kUnauthenticated:
+    case DropReason::kReplayedHello:
     case DropReason::kNone:
       return;
   }
@@ -408,7 +426,9 @@ void DriverLink::HelloSent(std::uint32_t seq, std::int64_t now_ns) {
   any_sent_ = true;
   next_seq_ = seq + 1;
   last_hello_ns_ = now_ns;
-  next_hello_ns_ = now_ns + settings_.hello_interval_ns;
+  // Once told "busy" while opening, keep retrying at the busy rate: the
+  // controller rate-limits its FAULT 5s, so most retries hear nothing.
+  next_hello_ns_ = now_ns + (busy_while_opening_ ? settings_.busy_retry_ns : settings_.hello_interval_ns);
 }
 
 bool DriverLink::OnHelloReply(std::uint32_t seq) {
@@ -416,6 +436,7 @@ bool DriverLink::OnHelloReply(std::uint32_t seq) {
   if (!in_episode_ || seq - episode_first_seq_ >= next_seq_ - episode_first_seq_) return false;
   if (connected_) ++reconnects_;
   connected_ = true;
+  busy_while_opening_ = false;
   in_episode_ = false;
   no_run_fault_ = false;
   shutdown_ = false;
@@ -429,7 +450,10 @@ bool DriverLink::OnFault(const FaultMessage& fault, std::int64_t now_ns) {
       ++busy_;
       // Opening: try again sooner than the no-reply retry. Reconnecting
       // keeps its 0.5 s limit.
-      if (!connected_) next_hello_ns_ = std::min(next_hello_ns_, now_ns + settings_.busy_retry_ns);
+      if (!connected_) {
+        busy_while_opening_ = true;
+        next_hello_ns_ = std::min(next_hello_ns_, now_ns + settings_.busy_retry_ns);
+      }
       return false;
     case kFaultProtocolError:
       if (connected_ && fault.Reason().find(kNoRunReason) != std::string_view::npos)

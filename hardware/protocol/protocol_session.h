@@ -41,6 +41,12 @@ struct SessionSettings {
   /// rate_hz differs from 1 / tick_s (relative 1e-9) is refused with FAULT 4
   /// naming both and the fix. 0: any rate (a controller without a tick).
   double tick_s = 0.0;
+  /// Authentication (spec "Authentication (optional)"): with a key every
+  /// datagram must carry a valid tag, else it is dropped as unauthenticated
+  /// and never answered (nor is any datagram failing an earlier check: its
+  /// source is unknown); the caller encodes replies with the same key.
+  /// Not owned; must outlive the session.
+  const AuthKey* key = nullptr;
 };
 
 /// Why the session dropped a datagram (never answered except by the
@@ -53,6 +59,8 @@ enum class DropReason : std::uint8_t {
   kOtherPeer,   ///< STATE or FAULT from a source other than the run's peer (or before any run)
   kWrongNAct,   ///< STATE or FAULT whose n_act differs from the controller's
   kImplausible, ///< STATE whose seq or t_ns jumps too far ahead (never answered)
+  kUnauthenticated,  ///< with a key: no or a wrong tag (never answered)
+  kReplayedHello,    ///< with a key: the peer's HELLO not newer than its run's (never answered)
 };
 const char* DropReasonName(DropReason reason);
 
@@ -111,6 +119,8 @@ struct SessionCounters {
   std::uint64_t wrong_n_act = 0;
   std::uint64_t implausible_seq = 0;  ///< STATEs newer by more than kMaxSeqJump
   std::uint64_t implausible_time = 0; ///< STATEs stamped more than kMaxTimeJumpNs ahead
+  std::uint64_t unauthenticated = 0;  ///< with a key: datagrams without a valid tag
+  std::uint64_t replayed_hellos = 0;  ///< with a key: the peer's HELLO with t_ns <= its run's
 
   std::uint64_t faults_other_peer = 0;  ///< FAULTs not from the run's peer: ignored, never answered
 
@@ -240,7 +250,7 @@ class DriverLink {
   explicit DriverLink(const DriverLinkSettings& settings = {});
 
   /// True when a HELLO should go out at now_ns: while opening, at once and
-  /// then every hello_interval_ns (busy_retry_ns after a FAULT 5); in a run,
+  /// then every hello_interval_ns (every busy_retry_ns once a FAULT 5 came); in a run,
   /// only while reconnecting and at most every hello_interval_ns.
   bool HelloDue(std::int64_t now_ns) const;
   void HelloSent(std::uint32_t seq, std::int64_t now_ns);
@@ -266,6 +276,7 @@ class DriverLink {
   bool any_sent_ = false;
   bool no_run_fault_ = false;
   bool shutdown_ = false;
+  bool busy_while_opening_ = false;
   int unserved_ticks_ = 0;
   std::int64_t next_hello_ns_ = 0;
   std::int64_t last_hello_ns_ = 0;

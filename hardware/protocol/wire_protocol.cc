@@ -1,9 +1,12 @@
 #include "pneuma/hardware/protocol/wire_protocol.h"
 
+#include <sodium.h>
 #include <zlib.h>
 
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 namespace pneuma {
 namespace {
@@ -59,49 +62,79 @@ double GetF64(const std::uint8_t* p) {
 bool NActOk(int n_act) { return n_act >= 1 && n_act <= kMaxActuators; }
 
 bool HeaderEncodable(const Header& h) {
-  return NActOk(h.n_act) && (h.flags & kReservedFlagsMask) == 0;
+  return NActOk(h.n_act) && (h.flags & kReservedFlagsMask) == 0;  // bit 2 is the encoder's to set
+}
+
+// The first kAuthTagSize bytes of HMAC-SHA-256(key, data[0..size)).
+void AuthTag(const AuthKey& key, const std::uint8_t* data, std::size_t size, std::uint8_t* tag) {
+  crypto_auth_hmacsha256_state state;
+  std::uint8_t mac[crypto_auth_hmacsha256_BYTES];
+  crypto_auth_hmacsha256_init(&state, key.bytes.data(), key.size);
+  crypto_auth_hmacsha256_update(&state, data, size);
+  crypto_auth_hmacsha256_final(&state, mac);
+  std::memcpy(tag, mac, kAuthTagSize);
+  sodium_memzero(&state, sizeof state);
 }
 
 // Writes the header with crc 0; the CRC is sealed after the payload.
-void PutHeader(const Header& h, MessageType type, std::size_t payload_len, std::uint8_t* out) {
+void PutHeader(const Header& h, MessageType type, std::size_t payload_len, std::uint8_t* out,
+               const AuthKey* key) {
   Put32(out + kOffMagic, kWireMagic);
   Put16(out + kOffVersion, kWireVersion);
   Put16(out + kOffType, static_cast<std::uint16_t>(type));
   Put32(out + kOffSeq, h.seq);
   Put16(out + kOffNAct, h.n_act);
-  Put16(out + kOffFlags, h.flags);
+  Put16(out + kOffFlags, static_cast<std::uint16_t>(h.flags | (key ? kFlagAuthenticated : 0)));
   Put64(out + kOffTns, h.t_ns);
   Put32(out + kOffPayloadLen, static_cast<std::uint32_t>(payload_len));
   Put32(out + kOffCrc, 0);
 }
 
-std::size_t Seal(std::uint8_t* out, std::size_t size) {
+// size: header + payload; capacity was checked to hold the tag too.
+std::size_t Seal(std::uint8_t* out, std::size_t size, const AuthKey* key) {
   WriteDatagramCrc(out, size);
-  return size;
+  if (!key) return size;
+  AuthTag(*key, out, size, out + size);
+  return size + kAuthTagSize;
 }
+
+std::size_t TagSize(const AuthKey* key) { return key ? kAuthTagSize : 0; }
 
 // Decodes and validates everything but the payload body; expect is the type
 // a typed decoder wants, or 0 for "any".
+// With a key: the CRC first, then flag bit 2 and the tag (constant-time
+// compare). A datagram the size of an untagged one passes to the CRC and is
+// then unauthenticated, so "no tag" and "wrong tag" count alike.
 DecodeResult DecodeFraming(const std::uint8_t* data, std::size_t size, std::uint16_t expect,
-                           Header* h) {
+                           Header* h, const AuthKey* key) {
   if (size < kHeaderSize) return DecodeResult::kTooShort;
   if (Get32(data + kOffMagic) != kWireMagic) return DecodeResult::kBadMagic;
   if (Get16(data + kOffVersion) != kWireVersion) return DecodeResult::kBadVersion;
   const std::uint32_t payload_len = Get32(data + kOffPayloadLen);
   // Compare in 64 bits: payload_len near 2^32 must not wrap the sum.
-  if (static_cast<std::uint64_t>(size) != kHeaderSize + static_cast<std::uint64_t>(payload_len))
-    return DecodeResult::kBadPayloadLength;
+  const std::uint64_t body = kHeaderSize + static_cast<std::uint64_t>(payload_len);
+  const bool tagged = key && static_cast<std::uint64_t>(size) == body + kAuthTagSize;
+  if (static_cast<std::uint64_t>(size) != body && !tagged) return DecodeResult::kBadPayloadLength;
+  const auto body_size = static_cast<std::size_t>(body);
   // Integrity before meaning: once the CRC holds, any later failure is a
   // sender bug rather than corruption, which is what the reasons should say.
-  if (Get32(data + kOffCrc) != DatagramCrc(data, size)) return DecodeResult::kBadCrc;
+  if (Get32(data + kOffCrc) != DatagramCrc(data, body_size)) return DecodeResult::kBadCrc;
+  const std::uint16_t flags = Get16(data + kOffFlags);
+  if (key) {
+    if (!tagged || (flags & kFlagAuthenticated) == 0) return DecodeResult::kUnauthenticated;
+    std::uint8_t expected[kAuthTagSize];
+    AuthTag(*key, data, body_size, expected);
+    if (sodium_memcmp(expected, data + body_size, kAuthTagSize) != 0)
+      return DecodeResult::kUnauthenticated;
+  }
 
   const std::uint16_t type = Get16(data + kOffType);
   if (type < 1 || type > 4) return DecodeResult::kBadType;
   if (expect != 0 && type != expect) return DecodeResult::kBadType;
   const std::uint16_t n_act = Get16(data + kOffNAct);
   if (!NActOk(n_act)) return DecodeResult::kBadNAct;
-  const std::uint16_t flags = Get16(data + kOffFlags);
-  if ((flags & kReservedFlagsMask) != 0) return DecodeResult::kReservedFlags;
+  if ((flags & (key ? kReservedFlagsMaskWithKey : kReservedFlagsMask)) != 0)
+    return DecodeResult::kReservedFlags;
 
   const auto message_type = static_cast<MessageType>(type);
   switch (message_type) {
@@ -125,7 +158,7 @@ DecodeResult DecodeFraming(const std::uint8_t* data, std::size_t size, std::uint
   h->type = message_type;
   h->seq = Get32(data + kOffSeq);
   h->n_act = n_act;
-  h->flags = flags;
+  h->flags = static_cast<std::uint16_t>(flags & ~kFlagAuthenticated);  // checked above; the encoder re-adds it
   h->t_ns = Get64(data + kOffTns);
   return DecodeResult::kOk;
 }
@@ -153,6 +186,7 @@ const char* DecodeResultName(DecodeResult result) {
     case DecodeResult::kBadReasonLength: return "bad_reason_length";
     case DecodeResult::kBadValid: return "bad_valid";
     case DecodeResult::kNonFiniteCommand: return "non_finite_command";
+    case DecodeResult::kUnauthenticated: return "unauthenticated";
   }
   return "unknown";
 }
@@ -189,13 +223,14 @@ void WriteDatagramCrc(std::uint8_t* data, std::size_t size) {
   Put32(data + kOffCrc, DatagramCrc(data, size));
 }
 
-std::size_t EncodeState(const StateMessage& msg, std::uint8_t* out, std::size_t capacity) {
+std::size_t EncodeState(const StateMessage& msg, std::uint8_t* out, std::size_t capacity,
+                        const AuthKey* key) {
   const Header& h = msg.header;
   if (!HeaderEncodable(h)) return 0;
   const std::size_t payload_len = StatePayloadLength(h.n_act);
   const std::size_t size = kHeaderSize + payload_len;
-  if (capacity < size) return 0;
-  PutHeader(h, MessageType::kState, payload_len, out);
+  if (capacity < size + TagSize(key)) return 0;
+  PutHeader(h, MessageType::kState, payload_len, out, key);
   std::uint8_t* p = out + kHeaderSize;
   PutF64(p, msg.p_c);
   PutF64(p + 8, msg.p_r);
@@ -206,54 +241,77 @@ std::size_t EncodeState(const StateMessage& msg, std::uint8_t* out, std::size_t 
     PutF64(p + 16, msg.v_dot[i]);
     p[24] = msg.valid[i] ? 1 : 0;
   }
-  return Seal(out, size);
+  return Seal(out, size, key);
 }
 
-std::size_t EncodeCommand(const CommandMessage& msg, std::uint8_t* out, std::size_t capacity) {
+std::size_t EncodeCommand(const CommandMessage& msg, std::uint8_t* out, std::size_t capacity,
+                          const AuthKey* key) {
   const Header& h = msg.header;
   if (!HeaderEncodable(h)) return 0;
   for (int i = 0; i < h.n_act; ++i)
     if (!std::isfinite(msg.u[i])) return 0;
   const std::size_t payload_len = CommandPayloadLength(h.n_act);
   const std::size_t size = kHeaderSize + payload_len;
-  if (capacity < size) return 0;
-  PutHeader(h, MessageType::kCommand, payload_len, out);
+  if (capacity < size + TagSize(key)) return 0;
+  PutHeader(h, MessageType::kCommand, payload_len, out, key);
   std::uint8_t* p = out + kHeaderSize;
   Put64(p, msg.policy_age_ns);
   p += 8;
   for (int i = 0; i < h.n_act; ++i, p += 8) PutF64(p, msg.u[i]);
-  return Seal(out, size);
+  return Seal(out, size, key);
 }
 
-std::size_t EncodeHello(const HelloMessage& msg, std::uint8_t* out, std::size_t capacity) {
+std::size_t EncodeHello(const HelloMessage& msg, std::uint8_t* out, std::size_t capacity,
+                        const AuthKey* key) {
   if (!HeaderEncodable(msg.header)) return 0;
   const std::size_t size = kHeaderSize + kHelloPayloadLength;
-  if (capacity < size) return 0;
-  PutHeader(msg.header, MessageType::kHello, kHelloPayloadLength, out);
+  if (capacity < size + TagSize(key)) return 0;
+  PutHeader(msg.header, MessageType::kHello, kHelloPayloadLength, out, key);
   PutF64(out + kHeaderSize, msg.rate_hz);
-  return Seal(out, size);
+  return Seal(out, size, key);
 }
 
-std::size_t EncodeFault(const FaultMessage& msg, std::uint8_t* out, std::size_t capacity) {
+std::size_t EncodeFault(const FaultMessage& msg, std::uint8_t* out, std::size_t capacity,
+                        const AuthKey* key) {
   if (!HeaderEncodable(msg.header) || msg.reason_len > kMaxReasonLength) return 0;
   const std::size_t payload_len = FaultPayloadLength(msg.reason_len);
   const std::size_t size = kHeaderSize + payload_len;
-  if (capacity < size) return 0;
-  PutHeader(msg.header, MessageType::kFault, payload_len, out);
+  if (capacity < size + TagSize(key)) return 0;
+  PutHeader(msg.header, MessageType::kFault, payload_len, out, key);
   std::uint8_t* p = out + kHeaderSize;
   Put32(p, msg.code);
   Put16(p + 4, msg.reason_len);
   std::memcpy(p + 6, msg.reason.data(), msg.reason_len);
-  return Seal(out, size);
+  return Seal(out, size, key);
 }
 
-DecodeResult DecodeHeader(const std::uint8_t* data, std::size_t size, Header* header) {
-  return DecodeFraming(data, size, 0, header);
+std::size_t SealDatagram(std::uint8_t* data, std::size_t size, std::size_t capacity,
+                         const AuthKey* key) {
+  if (size < kHeaderSize || capacity < size + TagSize(key)) return 0;
+  return Seal(data, size, key);
 }
 
-DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessage* out) {
+AuthKey MakeAuthKey(const std::uint8_t* secret, std::size_t size) {
+  if (size < kMinAuthKeySize || size > kMaxAuthKeySize)
+    throw std::invalid_argument("authentication key: expected " + std::to_string(kMinAuthKeySize) + ".." +
+                                std::to_string(kMaxAuthKeySize) + " bytes of secret, got " +
+                                std::to_string(size));
+  if (sodium_init() < 0) throw std::runtime_error("libsodium failed to initialize");
+  AuthKey key;
+  std::memcpy(key.bytes.data(), secret, size);
+  key.size = size;
+  return key;
+}
+
+DecodeResult DecodeHeader(const std::uint8_t* data, std::size_t size, Header* header,
+                          const AuthKey* key) {
+  return DecodeFraming(data, size, 0, header, key);
+}
+
+DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessage* out,
+                         const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kState), &out->header);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kState), &out->header, key);
   if (r != DecodeResult::kOk) return r;
   const std::uint8_t* p = data + kHeaderSize;
   out->p_c = GetF64(p);
@@ -269,9 +327,10 @@ DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessag
   return DecodeResult::kOk;
 }
 
-DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMessage* out) {
+DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMessage* out,
+                           const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kCommand), &out->header);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kCommand), &out->header, key);
   if (r != DecodeResult::kOk) return r;
   const std::uint8_t* p = data + kHeaderSize;
   out->policy_age_ns = Get64(p);
@@ -283,17 +342,19 @@ DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMe
   return DecodeResult::kOk;
 }
 
-DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessage* out) {
+DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessage* out,
+                         const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kHello), &out->header);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kHello), &out->header, key);
   if (r != DecodeResult::kOk) return r;
   out->rate_hz = GetF64(data + kHeaderSize);
   return DecodeResult::kOk;
 }
 
-DecodeResult DecodeFault(const std::uint8_t* data, std::size_t size, FaultMessage* out) {
+DecodeResult DecodeFault(const std::uint8_t* data, std::size_t size, FaultMessage* out,
+                         const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kFault), &out->header);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kFault), &out->header, key);
   if (r != DecodeResult::kOk) return r;
   const std::uint8_t* p = data + kHeaderSize;
   out->code = Get32(p);

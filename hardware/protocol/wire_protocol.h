@@ -16,12 +16,32 @@ inline constexpr std::size_t kHeaderSize = 32;          ///< bytes
 inline constexpr int kMaxActuators = 64;                ///< n_act is 1..64
 inline constexpr std::size_t kMaxReasonLength = 200;    ///< FAULT reason bytes
 
-/// Header flag bits. Bits 2..15 are reserved and must be 0.
+/// Header flag bits. Bit 2 means "authenticated" and is set only with a key
+/// (without one it is reserved like bits 3..15, which must be 0).
 inline constexpr std::uint16_t kStateFlagSafeMode = 1u << 0;       ///< driver watchdog fired
 inline constexpr std::uint16_t kStateFlagStale = 1u << 1;          ///< a sensor did not refresh
 inline constexpr std::uint16_t kCommandFlagSafeValue = 1u << 0;    ///< some actuator gets u_safe
 inline constexpr std::uint16_t kCommandFlagPastHorizon = 1u << 1;  ///< policy ran past its horizon
-inline constexpr std::uint16_t kReservedFlagsMask = 0xFFFCu;
+inline constexpr std::uint16_t kFlagAuthenticated = 1u << 2;       ///< a 16-byte tag follows the payload
+inline constexpr std::uint16_t kReservedFlagsMask = 0xFFFCu;        ///< bits 2..15 without a key
+inline constexpr std::uint16_t kReservedFlagsMaskWithKey = 0xFFF8u; ///< bits 3..15 with one
+
+/// Authentication (spec "Authentication (optional)"): a tag of the first 16
+/// bytes of HMAC-SHA-256(key, header + payload, crc32 set) follows the payload.
+inline constexpr std::size_t kAuthTagSize = 16;
+inline constexpr std::size_t kMinAuthKeySize = 32;   ///< bytes of secret, at least
+inline constexpr std::size_t kMaxAuthKeySize = 512;  ///< bytes of secret, at most
+
+/// The shared secret of an authenticated link, fixed capacity. Make it
+/// with MakeAuthKey or LoadKeyFile (hardware/key_file.h).
+struct AuthKey {
+  std::array<std::uint8_t, kMaxAuthKeySize> bytes{};
+  std::size_t size = 0;
+};
+
+/// A key from size bytes of secret; throws std::invalid_argument outside
+/// kMinAuthKeySize..kMaxAuthKeySize. Initializes libsodium (cold path).
+AuthKey MakeAuthKey(const std::uint8_t* secret, std::size_t size);
 
 /// FAULT codes. FaultMessage::code stays a plain integer because unknown
 /// codes must be carried (and logged), not rejected.
@@ -95,8 +115,9 @@ enum class DecodeResult : std::uint8_t {
   kBadReasonLength,    ///< FAULT reason_len > 200, or 6 + reason_len != payload_len
   kBadValid,           ///< a STATE valid byte other than 0 or 1
   kNonFiniteCommand,   ///< a non-finite u in a COMMAND
+  kUnauthenticated,    ///< with a key: no flag bit 2, no tag, or a wrong tag (never answered)
 };
-inline constexpr std::size_t kDecodeResultCount = 12;
+inline constexpr std::size_t kDecodeResultCount = 13;
 
 /// Stable snake_case name of a result ("ok", "too_short", ...), for logs and counters.
 const char* DecodeResultName(DecodeResult result);
@@ -108,27 +129,49 @@ inline constexpr std::size_t kHelloPayloadLength = 8;
 constexpr std::size_t FaultPayloadLength(std::size_t reason_len) { return 6 + reason_len; }
 /// The largest datagram of the protocol (a STATE with 64 actuators): 1648 bytes.
 inline constexpr std::size_t kMaxDatagramSize = kHeaderSize + StatePayloadLength(kMaxActuators);
+/// ... with an authentication tag: the receive buffer every end needs.
+inline constexpr std::size_t kMaxWireDatagramSize = kMaxDatagramSize + kAuthTagSize;
 
 /// Encoders write one complete datagram (CRC included) into out and return
 /// the bytes written, or 0 when capacity is too small or the message is not
-/// one the decoder would accept (n_act outside 1..64, reserved flags,
-/// non-finite u, reason_len > 200). So every non-zero encoding decodes kOk.
-std::size_t EncodeState(const StateMessage& msg, std::uint8_t* out, std::size_t capacity);
-std::size_t EncodeCommand(const CommandMessage& msg, std::uint8_t* out, std::size_t capacity);
-std::size_t EncodeHello(const HelloMessage& msg, std::uint8_t* out, std::size_t capacity);
-std::size_t EncodeFault(const FaultMessage& msg, std::uint8_t* out, std::size_t capacity);
+/// one the decoder would accept (n_act outside 1..64, reserved or
+/// authenticated flags in msg, non-finite u, reason_len > 200). So every
+/// non-zero encoding decodes kOk. With a key the encoder sets flag bit 2 and
+/// appends the tag (kAuthTagSize more bytes).
+std::size_t EncodeState(const StateMessage& msg, std::uint8_t* out, std::size_t capacity,
+                        const AuthKey* key = nullptr);
+std::size_t EncodeCommand(const CommandMessage& msg, std::uint8_t* out, std::size_t capacity,
+                          const AuthKey* key = nullptr);
+std::size_t EncodeHello(const HelloMessage& msg, std::uint8_t* out, std::size_t capacity,
+                        const AuthKey* key = nullptr);
+std::size_t EncodeFault(const FaultMessage& msg, std::uint8_t* out, std::size_t capacity,
+                        const AuthKey* key = nullptr);
 
-/// Validates the framing, CRC, n_act, flags and the type's payload length
-/// (plus a FAULT's reason_len); does not read the rest of the payload. Use it
-/// to learn the type before calling the typed decoder.
-DecodeResult DecodeHeader(const std::uint8_t* data, std::size_t size, Header* header);
+/// Validates the framing, CRC, (with a key) flag bit 2 and the tag, n_act,
+/// flags and the type's payload length (plus a FAULT's reason_len); does
+/// not read the rest of the payload. Use it to learn the type before
+/// calling the typed decoder. Bit 2 is cleared in the decoded flags (it was
+/// checked; an encoder given the same key sets it again).
+DecodeResult DecodeHeader(const std::uint8_t* data, std::size_t size, Header* header,
+                          const AuthKey* key = nullptr);
 
 /// Full decoders: DecodeHeader's checks, the type must be the function's
 /// (else kBadType), then the payload checks. On failure *out is unspecified.
-DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessage* out);
-DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMessage* out);
-DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessage* out);
-DecodeResult DecodeFault(const std::uint8_t* data, std::size_t size, FaultMessage* out);
+DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessage* out,
+                         const AuthKey* key = nullptr);
+DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMessage* out,
+                           const AuthKey* key = nullptr);
+DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessage* out,
+                         const AuthKey* key = nullptr);
+DecodeResult DecodeFault(const std::uint8_t* data, std::size_t size, FaultMessage* out,
+                         const AuthKey* key = nullptr);
+
+/// Re-seals a datagram the caller edited in place (tests, the fault relay):
+/// the CRC over header + payload, then with a key the tag after them.
+/// size counts header + payload (no tag); returns the sealed size (size,
+/// or size + kAuthTagSize with a key; 0 when capacity is too small).
+std::size_t SealDatagram(std::uint8_t* data, std::size_t size, std::size_t capacity,
+                         const AuthKey* key);
 
 /// CRC-32 (IEEE 802.3, as zlib's crc32()) of size bytes.
 std::uint32_t Crc32(const std::uint8_t* data, std::size_t size);

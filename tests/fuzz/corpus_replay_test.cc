@@ -58,18 +58,27 @@ TEST_P(CorpusReplay, DegenerateInputs) {
 }
 
 // The wire seeds are datagrams as the encoder writes them (make_wire_seeds.py),
-// so the fuzzer starts past the framing; regression inputs (regress_*) are not.
+// so the fuzzer starts past the framing; regression inputs (regress_*) are
+// not. *_auth seeds carry the fuzz key's tag (bytes 0..31, fuzz_wire.cc).
 TEST(FuzzCorpus, WireSeedsAreValidDatagrams) {
-  int seeds = 0;
+  std::uint8_t secret[32];
+  for (int i = 0; i < 32; ++i) secret[i] = static_cast<std::uint8_t>(i);
+  const AuthKey key = MakeAuthKey(secret, sizeof secret);
+  int seeds = 0, authenticated = 0;
   for (const auto& f : CorpusFiles("wire")) {
-    if (f.filename().string().rfind("regress_", 0) == 0) continue;
+    const std::string name = f.filename().string();
+    if (name.rfind("regress_", 0) == 0) continue;
     SCOPED_TRACE(f.string());
     const auto bytes = ReadBytes(f);
+    const bool auth = name.find("_auth.") != std::string::npos;
     Header h;
-    EXPECT_EQ(DecodeHeader(bytes.data(), bytes.size(), &h), DecodeResult::kOk);
+    EXPECT_EQ(DecodeHeader(bytes.data(), bytes.size(), &h, auth ? &key : nullptr), DecodeResult::kOk);
+    if (auth) EXPECT_EQ(DecodeHeader(bytes.data(), bytes.size(), &h), DecodeResult::kBadPayloadLength);
     ++seeds;
+    authenticated += auth;
   }
   EXPECT_GE(seeds, 4);  // one per message type at least
+  EXPECT_GE(authenticated, 3);
 }
 
 // The replay can fail: a broken invariant aborts with its message.

@@ -1,6 +1,8 @@
 // Wire protocol v1: every decoder on the raw bytes and on the bytes with
 // their CRC resealed (so mutations get past the checksum to the deeper
-// checks), then the controller's session on a short scripted exchange.
+// checks), without a key and with the fuzz key (bytes 0..31; the seeds
+// named *_auth.bin carry its tag), then the controller's session on a
+// short scripted exchange, unkeyed and keyed.
 // Invariants: at most one typed decoder accepts a datagram and only if the
 // header decoder does; an accepted datagram re-encodes to the same bytes;
 // every reply the session asks for encodes.
@@ -16,49 +18,85 @@
 namespace pneuma::fuzz {
 namespace {
 
+const AuthKey& FuzzKey() {
+  static const AuthKey key = [] {
+    std::uint8_t secret[32];
+    for (int i = 0; i < 32; ++i) secret[i] = static_cast<std::uint8_t>(i);
+    return MakeAuthKey(secret, sizeof secret);
+  }();
+  return key;
+}
+
 template <class Msg, class Enc>
-void ExpectReencodes(const Msg& m, Enc encode, const std::uint8_t* data, std::size_t size) {
-  std::array<std::uint8_t, kMaxDatagramSize> out{};
-  const std::size_t n = encode(m, out.data(), out.size());
+void ExpectReencodes(const Msg& m, Enc encode, const std::uint8_t* data, std::size_t size, const AuthKey* key) {
+  std::array<std::uint8_t, kMaxWireDatagramSize> out{};
+  const std::size_t n = encode(m, out.data(), out.size(), key);
   FuzzCheck(n == size && std::equal(data, data + size, out.begin()), "an accepted datagram re-encodes to its bytes");
 }
 
-void DecodeAll(const std::uint8_t* data, std::size_t size) {
+void DecodeAll(const std::uint8_t* data, std::size_t size, const AuthKey* key) {
   Header header;
   StateMessage s;
   CommandMessage c;
   HelloMessage h;
   FaultMessage f;
-  const DecodeResult r = DecodeHeader(data, size, &header);
-  const DecodeResult rs = DecodeState(data, size, &s);
-  const DecodeResult rc = DecodeCommand(data, size, &c);
-  const DecodeResult rh = DecodeHello(data, size, &h);
-  const DecodeResult rf = DecodeFault(data, size, &f);
+  const DecodeResult r = DecodeHeader(data, size, &header, key);
+  const DecodeResult rs = DecodeState(data, size, &s, key);
+  const DecodeResult rc = DecodeCommand(data, size, &c, key);
+  const DecodeResult rh = DecodeHello(data, size, &h, key);
+  const DecodeResult rf = DecodeFault(data, size, &f, key);
   for (DecodeResult x : {r, rs, rc, rh, rf})
     FuzzCheck(static_cast<std::size_t>(x) < kDecodeResultCount, "decode result in range");
   const int oks = (rs == DecodeResult::kOk) + (rc == DecodeResult::kOk) + (rh == DecodeResult::kOk) +
                   (rf == DecodeResult::kOk);
   FuzzCheck(oks <= 1, "at most one typed decoder accepts a datagram");
   FuzzCheck(oks == 0 || r == DecodeResult::kOk, "a typed accept implies a header accept");
-  if (rs == DecodeResult::kOk) ExpectReencodes(s, EncodeState, data, size);
-  if (rc == DecodeResult::kOk) ExpectReencodes(c, EncodeCommand, data, size);
-  if (rh == DecodeResult::kOk) ExpectReencodes(h, EncodeHello, data, size);
+  if (rs == DecodeResult::kOk) ExpectReencodes(s, EncodeState, data, size, key);
+  if (rc == DecodeResult::kOk) ExpectReencodes(c, EncodeCommand, data, size, key);
+  if (rh == DecodeResult::kOk) ExpectReencodes(h, EncodeHello, data, size, key);
   if (rf == DecodeResult::kOk) {
-    ExpectReencodes(f, EncodeFault, data, size);
+    ExpectReencodes(f, EncodeFault, data, size, key);
     FuzzCheck(f.Reason().size() <= kMaxReasonLength, "a FAULT reason within its cap");
   }
 }
 
-void CheckAction(const SessionAction& a) {
-  std::array<std::uint8_t, kMaxDatagramSize> out{};
+void CheckAction(const SessionAction& a, const AuthKey* key) {
+  std::array<std::uint8_t, kMaxWireDatagramSize> out{};
   if (a.reply == SessionReply::kHello)
-    FuzzCheck(EncodeHello(a.hello, out.data(), out.size()) > 0, "the session's HELLO reply encodes");
+    FuzzCheck(EncodeHello(a.hello, out.data(), out.size(), key) > 0, "the session's HELLO reply encodes");
   if (a.reply == SessionReply::kCommand) {
     CommandMessage cmd;
     cmd.header = a.command_header;
-    FuzzCheck(EncodeCommand(cmd, out.data(), out.size()) > 0, "the session's COMMAND header encodes");
+    FuzzCheck(EncodeCommand(cmd, out.data(), out.size(), key) > 0, "the session's COMMAND header encodes");
   }
-  if (a.send_fault) FuzzCheck(EncodeFault(a.fault, out.data(), out.size()) > 0, "the session's FAULT encodes");
+  if (a.send_fault) FuzzCheck(EncodeFault(a.fault, out.data(), out.size(), key) > 0, "the session's FAULT encodes");
+  if (key) FuzzCheck(a.drop != DropReason::kUnauthenticated || (!a.send_fault && a.reply == SessionReply::kNone),
+                     "an unauthenticated datagram is never answered");
+}
+
+// The session: the datagram before any HELLO, then after a valid HELLO
+// from the same peer (twice: newer, then duplicate), then from another peer.
+void RunSession(const std::vector<std::uint8_t>& raw, const std::vector<std::uint8_t>& sealed, const AuthKey* key) {
+  int n_act = 1;
+  if (raw.size() >= 14) n_act = 1 + (raw[12] | (raw[13] << 8)) % kMaxActuators;
+  SessionSettings settings;
+  settings.n_act = n_act;
+  settings.key = key;
+  ProtocolSession session(settings);
+  const PeerAddress peer{kLoopbackIp, 47001}, other{kLoopbackIp, 47002};
+  std::int64_t now = 0;
+  CheckAction(session.Handle(sealed.data(), sealed.size(), peer, now += 1000), key);
+  HelloMessage hello;
+  hello.header.n_act = static_cast<std::uint16_t>(n_act);
+  hello.header.t_ns = 1;
+  hello.rate_hz = 200.0;
+  std::array<std::uint8_t, kMaxWireDatagramSize> hello_bytes{};
+  const std::size_t hn = EncodeHello(hello, hello_bytes.data(), hello_bytes.size(), key);
+  FuzzCheck(hn > 0, "a valid HELLO encodes");
+  CheckAction(session.Handle(hello_bytes.data(), hn, peer, now += 1000), key);
+  for (const std::vector<std::uint8_t>* b : {&sealed, &sealed, &raw})
+    CheckAction(session.Handle(b->data(), b->size(), peer, now += 1000), key);
+  CheckAction(session.Handle(sealed.data(), sealed.size(), other, now += 1000), key);
 }
 
 }  // namespace
@@ -67,30 +105,19 @@ int FuzzWire(const std::uint8_t* data, std::size_t size) {
   // The bytes as received; a copy so the decoders see exactly `size` bytes
   // in their own allocation (ASan catches any read past the end).
   std::vector<std::uint8_t> raw(data, data + size);
-  DecodeAll(raw.data(), raw.size());
+  DecodeAll(raw.data(), raw.size(), nullptr);
+  DecodeAll(raw.data(), raw.size(), &FuzzKey());
   std::vector<std::uint8_t> sealed = raw;
   if (sealed.size() >= kHeaderSize) WriteDatagramCrc(sealed.data(), sealed.size());
-  DecodeAll(sealed.data(), sealed.size());
-
-  // The session: the datagram before any HELLO, then after a valid HELLO
-  // from the same peer (twice: newer, then duplicate), then from another peer.
-  int n_act = 1;
-  if (size >= 14) n_act = 1 + (data[12] | (data[13] << 8)) % kMaxActuators;
-  SessionSettings settings;
-  settings.n_act = n_act;
-  ProtocolSession session(settings);
-  const PeerAddress peer{kLoopbackIp, 47001}, other{kLoopbackIp, 47002};
-  std::int64_t now = 0;
-  CheckAction(session.Handle(sealed.data(), sealed.size(), peer, now += 1000));
-  HelloMessage hello;
-  hello.header.n_act = static_cast<std::uint16_t>(n_act);
-  hello.rate_hz = 200.0;
-  std::array<std::uint8_t, kMaxDatagramSize> hello_bytes{};
-  const std::size_t hn = EncodeHello(hello, hello_bytes.data(), hello_bytes.size());
-  FuzzCheck(hn > 0, "a valid HELLO encodes");
-  CheckAction(session.Handle(hello_bytes.data(), hn, peer, now += 1000));
-  for (std::vector<std::uint8_t>* b : {&sealed, &sealed, &raw}) CheckAction(session.Handle(b->data(), b->size(), peer, now += 1000));
-  CheckAction(session.Handle(sealed.data(), sealed.size(), other, now += 1000));
+  DecodeAll(sealed.data(), sealed.size(), nullptr);
+  // Keyed: the CRC and the tag resealed over all but the last 16 bytes, so
+  // mutations reach the checks behind authentication.
+  std::vector<std::uint8_t> tagged = raw;
+  if (tagged.size() >= kHeaderSize + kAuthTagSize)
+    SealDatagram(tagged.data(), tagged.size() - kAuthTagSize, tagged.size(), &FuzzKey());
+  DecodeAll(tagged.data(), tagged.size(), &FuzzKey());
+  RunSession(raw, sealed, nullptr);
+  RunSession(raw, tagged, &FuzzKey());
   return 0;
 }
 

@@ -3,6 +3,8 @@
 datagrams of every type as the encoder writes them (spec wire-protocol.md;
 hardware/wire_protocol.cc), so the fuzzer starts from accepted framing.
 Run from anywhere: python3 tests/fuzz/make_wire_seeds.py"""
+import hashlib
+import hmac
 import os
 import struct
 import zlib
@@ -37,6 +39,18 @@ def fault(code, reason):
     return datagram(4, 7, 1, 0, 5000000, struct.pack("<IH", code, len(r)) + r)
 
 
+FUZZ_KEY = bytes(range(32))  # tests/fuzz/fuzz_wire.cc FuzzKey()
+
+
+def authenticated(d):
+    """Flag bit 2 set, CRC resealed, then the 16-byte HMAC-SHA-256 tag."""
+    b = bytearray(d)
+    struct.pack_into("<H", b, 14, struct.unpack_from("<H", b, 14)[0] | 4)
+    struct.pack_into("<I", b, 28, 0)
+    struct.pack_into("<I", b, 28, zlib.crc32(bytes(b)) & 0xFFFFFFFF)
+    return bytes(b) + hmac.new(FUZZ_KEY, bytes(b), hashlib.sha256).digest()[:16]
+
+
 seeds = {
     "state_1act": state(1, 1, 0, [True]),
     "state_4act_invalid_sensor": state(42, 4, 2, [True, False]),
@@ -48,6 +62,10 @@ seeds = {
     "fault_watchdog": fault(3, "watchdog: no COMMAND for 3 ticks"),
     "fault_utf8_reason": fault(1, "sensor 3: p = NaN \u00b0"),
     "fault_empty_reason": fault(99, ""),
+    "state_2act_auth": authenticated(state(5, 2, 0, [True])),
+    "hello_4act_auth": authenticated(hello(4, 200.0)),
+    "fault_busy_auth": authenticated(fault(5, "busy: another driver's run is live")),
+    "fault_shutdown": fault(6, "shutdown: the controller's duration ended"),
 }
 os.makedirs(OUT, exist_ok=True)
 for name, data in seeds.items():

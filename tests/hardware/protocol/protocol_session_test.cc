@@ -711,6 +711,10 @@ TEST(DriverLink, OpensWithHelloRetriesAfterHalfASecondAndSoonerWhenBusy) {
   EXPECT_FALSE(link.HelloDue(759 * kMs));
   EXPECT_TRUE(link.HelloDue(760 * kMs));
   link.HelloSent(2, 760 * kMs);
+  // Busy once: every retry follows 0.25 s later (FAULT 5 is rate-limited,
+  // so most retries hear nothing).
+  EXPECT_FALSE(link.HelloDue(1009 * kMs));
+  EXPECT_TRUE(link.HelloDue(1010 * kMs));
   EXPECT_FALSE(link.OnHelloReply(7));  // not one of ours
   EXPECT_FALSE(link.connected());
   EXPECT_TRUE(link.OnHelloReply(1));   // a reply to an earlier retry counts

@@ -110,13 +110,15 @@ void Mutate(std::mt19937_64& rng, Bytes& b) {
 template <class Msg, class Enc>
 void ExpectReencodesIdentically(const Msg& m, Enc encode, const Bytes& b) {
   std::array<std::uint8_t, kMaxDatagramSize> out;
-  const std::size_t n = encode(m, out.data(), out.size());
+  const std::size_t n = encode(m, out.data(), out.size(), nullptr);
   ASSERT_EQ(n, b.size());
   ASSERT_TRUE(std::equal(b.begin(), b.end(), out.begin()));
 }
 
 TEST(WireFuzz, RandomMutationsNeverCrashAndOkDecodesReencode) {
   std::mt19937_64 rng(20240601);
+  std::uint8_t secret[32] = {1};
+  const AuthKey key = MakeAuthKey(secret, sizeof secret);
   SessionSettings settings;
   settings.n_act = 2;
   ProtocolSession session(settings);
@@ -141,6 +143,10 @@ TEST(WireFuzz, RandomMutationsNeverCrashAndOkDecodesReencode) {
     const DecodeResult rh = DecodeHello(b.data(), b.size(), &h);
     const DecodeResult rf = DecodeFault(b.data(), b.size(), &f);
     for (DecodeResult x : {rs, rc, rh, rf}) ++seen[static_cast<std::size_t>(x)];
+    // The same bytes on a keyed link: untagged, so never past authentication.
+    const DecodeResult keyed = DecodeHeader(b.data(), b.size(), &header, &key);
+    ++seen[static_cast<std::size_t>(keyed)];
+    ASSERT_NE(keyed, DecodeResult::kOk);
     // At most one typed decoder accepts a datagram, and only if the header did.
     const int oks = (rs == DecodeResult::kOk) + (rc == DecodeResult::kOk) +
                     (rh == DecodeResult::kOk) + (rf == DecodeResult::kOk);

@@ -56,7 +56,7 @@ CommandMessage RandomCommand(std::mt19937_64& rng, int n_act) {
 template <class Msg, class Encode>
 Bytes EncodeToBytes(const Msg& m, Encode encode) {
   Bytes out(kMaxDatagramSize);
-  const std::size_t n = encode(m, out.data(), out.size());
+  const std::size_t n = encode(m, out.data(), out.size(), nullptr);
   out.resize(n);
   return out;
 }
@@ -490,7 +490,7 @@ TEST(WireProtocol, ResultNamesAreDistinct) {
   for (std::size_t i = 0; i < kDecodeResultCount; ++i)
     names.push_back(DecodeResultName(static_cast<DecodeResult>(i)));
   EXPECT_EQ(names.front(), "ok");
-  EXPECT_EQ(names.back(), "non_finite_command");
+  EXPECT_EQ(names.back(), "unauthenticated");
   for (std::size_t i = 0; i < names.size(); ++i)
     for (std::size_t j = i + 1; j < names.size(); ++j) EXPECT_NE(names[i], names[j]);
   EXPECT_STREQ(DecodeResultName(DecodeResult::kBadCrc), "bad_crc");
