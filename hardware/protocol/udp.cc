@@ -115,6 +115,14 @@ PeerAddress ResolveBindAddress(std::string_view url, std::string_view bind_host,
   return PeerAddress{bind.ip, parsed.port};
 }
 
+std::string UnauthenticatedBindWarning(std::string_view who, PeerAddress bound, bool has_key) {
+  if (has_key || IsLoopback(bound.ip)) return "";
+  return std::string(who) + ": warning: bound to " + FormatUdpUrl(bound) +
+         " (reachable from other machines) without --key-file: anyone who can reach this port can forge STATEs, "
+         "COMMANDs or FAULTs, drive the valves or vent the rig; give both ends the same --key-file "
+         "(docs/link-security.md)";
+}
+
 std::string FormatUdpUrl(PeerAddress a) {
   char text[32];
   std::snprintf(text, sizeof text, "udp://%u.%u.%u.%u:%u", (a.ip >> 24) & 0xFFu,

@@ -35,6 +35,11 @@ PeerAddress ResolveBindAddress(std::string_view url, std::string_view bind_host,
                                std::string_view url_flag = "--listen",
                                std::string_view bind_flag = "--bind");
 
+/// The warning an end prints when it binds `bound` outside loopback without
+/// --key-file (spec "Authentication (optional)"), naming the risk; "" when
+/// bound is loopback or a key is used. `who` names the end ("mpc", "rig").
+std::string UnauthenticatedBindWarning(std::string_view who, PeerAddress bound, bool has_key);
+
 enum class UdpStatus : std::uint8_t {
   kOk,
   kTimeout,     ///< RecvFrom: nothing arrived in time

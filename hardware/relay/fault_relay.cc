@@ -20,6 +20,7 @@
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
+#include "pneuma/hardware/protocol/key_file.h"
 
 namespace pneuma {
 namespace {
@@ -30,7 +31,7 @@ constexpr int kTrackSize = 8192;       // STATEs remembered for matching replies
 constexpr std::int64_t kHoldMaxNs = 20000000;       // a reordered datagram waits at most 20 ms for a successor
 constexpr std::int64_t kAnswerWindowNs = 1000000000;  // unanswered after 1 s
 constexpr std::int64_t kPollSliceNs = 2000000;
-constexpr std::size_t kBufferSize = kMaxDatagramSize + 64;  // room to see oversized datagrams as such
+constexpr std::size_t kBufferSize = kMaxWireDatagramSize + 64;  // room to see oversized datagrams as such
 
 enum Dir : int { kUp = 0, kDown = 1 };
 
@@ -113,6 +114,9 @@ class RelayRun {
 
  private:
   bool StopRequested() const { return g_relay_signal.load() != 0 || (o_.stop && o_.stop->load()); }
+  // With a key the relay reads and re-seals datagrams as an end would; the
+  // foreign copies stay authentic, so only their source is wrong.
+  const AuthKey* key() const { return has_key_ ? &key_ : nullptr; }
   bool FaultsActive(std::int64_t now) const {
     return now >= faults_from_ && (faults_until_ == 0 || now < faults_until_);
   }
@@ -132,6 +136,8 @@ class RelayRun {
 
   const RelayOptions& o_;
   RelaySummary& s_;
+  AuthKey key_;
+  bool has_key_ = false;
   PeerAddress controller_{};
   PeerAddress bind_{};
   std::unique_ptr<UdpSocket> listen_;
@@ -209,7 +215,7 @@ void RelayRun::Corrupt(Packet& p, RelayDirectionCounts& c) {
 
 void RelayRun::RewriteSensors(Packet& p) {
   StateMessage st;
-  if (DecodeState(p.bytes, p.size, &st) != DecodeResult::kOk) return;
+  if (DecodeState(p.bytes, p.size, &st, key()) != DecodeResult::kOk) return;
   const int n = st.header.n_act;
   const auto kind = static_cast<SensorFault>(bursts_.index() % kSensorFaultKinds);
   // The actuator hit follows the burst (seeded), so a burst is one episode.
@@ -233,12 +239,13 @@ void RelayRun::RewriteSensors(Packet& p) {
       break;
     case SensorFault::kValidByte: break;
   }
-  const std::size_t size = EncodeState(st, p.bytes, sizeof p.bytes);
+  const std::size_t size = EncodeState(st, p.bytes, sizeof p.bytes, key());
   if (size == 0) return;  // cannot happen: st decoded, and EncodeState carries non-finite sensors
   p.size = size;
   if (kind == SensorFault::kValidByte) {
     p.bytes[kHeaderSize + 16 + 25 * static_cast<std::size_t>(a) + 24] = 2;
-    WriteDatagramCrc(p.bytes, p.size);  // sealed: the controller's payload check must catch it
+    // Sealed (and tagged with a key): the controller's payload check must catch it.
+    p.size = SealDatagram(p.bytes, p.size - (key() ? kAuthTagSize : 0), sizeof p.bytes, key());
     p.trackable = false;
     mask = 0;
   }
@@ -248,7 +255,7 @@ void RelayRun::RewriteSensors(Packet& p) {
 
 void RelayRun::TrackState(const Packet& p, Channel& ch, std::int64_t now) {
   Header h;
-  if (DecodeHeader(p.bytes, p.size, &h) != DecodeResult::kOk) return;
+  if (DecodeHeader(p.bytes, p.size, &h, key()) != DecodeResult::kOk) return;
   if (ch.id != newest_channel_id_) {
     ++s_.states_orphaned;  // an older run's STATE after a restart: the controller drops it
     return;
@@ -275,7 +282,7 @@ void RelayRun::TrackState(const Packet& p, Channel& ch, std::int64_t now) {
 
 void RelayRun::ObserveCommand(int channel, const std::uint8_t* data, std::size_t size, std::int64_t now) {
   CommandMessage cmd;
-  if (DecodeCommand(data, size, &cmd) != DecodeResult::kOk) {
+  if (DecodeCommand(data, size, &cmd, key()) != DecodeResult::kOk) {
     ++s_.malformed_from_controller;  // includes a non-finite u
     return;
   }
@@ -352,7 +359,7 @@ void RelayRun::OnDatagram(int dir, int channel, std::int64_t now) {
   p.bad_mask = 0;
   std::memcpy(p.bytes, rx_, rx_size_);
   Header h;
-  const bool ok = DecodeHeader(p.bytes, p.size, &h) == DecodeResult::kOk;
+  const bool ok = DecodeHeader(p.bytes, p.size, &h, key()) == DecodeResult::kOk;
   p.trackable = dir == kUp && ok && h.type == MessageType::kState;
   if (dir == kUp && ok && h.type == MessageType::kHello) ++s_.hellos_up;
   if (dir == kDown) {
@@ -470,9 +477,9 @@ void RelayRun::Drain(UdpSocket& socket, int kind, int channel) {
       OnDatagram(kDown, channel, now);
     } else {
       Header h;
-      if (DecodeHeader(rx_, r.size, &h) == DecodeResult::kOk && h.type == MessageType::kCommand) {
+      if (DecodeHeader(rx_, r.size, &h, key()) == DecodeResult::kOk && h.type == MessageType::kCommand) {
         ++s_.foreign_commands;  // must stay 0: the controller answers only its run's peer
-      } else if (DecodeHeader(rx_, r.size, &h) == DecodeResult::kOk && h.type == MessageType::kFault) {
+      } else if (DecodeHeader(rx_, r.size, &h, key()) == DecodeResult::kOk && h.type == MessageType::kFault) {
         ++s_.foreign_faults;
       } else {
         ++s_.foreign_other;
@@ -517,7 +524,14 @@ int RelayRun::Run() {
     controller_ = ParseUdpUrl(o_.to);
     if (controller_.port == 0) throw std::invalid_argument("--to needs a port other than 0");
     bind_ = ParseUdpUrl(o_.bind);
+    if (!o_.key_file.empty()) {
+      key_ = LoadKeyFile(o_.key_file);
+      has_key_ = true;
+    }
     listen_ = std::make_unique<UdpSocket>(o_.listen);
+    for (const PeerAddress a : {listen_->local_address(), bind_})
+      if (const std::string w = UnauthenticatedBindWarning("pneuma relay", a, has_key_); !w.empty())
+        std::fprintf(stderr, "%s\n", w.c_str());
     foreign_ = std::make_unique<UdpSocket>(PeerAddress{bind_.ip, 0});
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "pneuma relay: error: %s\n", e.what());

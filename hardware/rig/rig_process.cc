@@ -23,6 +23,7 @@
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
 #include "pneuma/hardware/protocol/protocol_session.h"
+#include "pneuma/hardware/protocol/key_file.h"
 
 namespace pneuma {
 namespace {
@@ -76,7 +77,9 @@ class RigRun {
     if (g_signal.load() != 0) return true;
     return o_.stop != nullptr && o_.stop->load();
   }
+  const AuthKey* key() const { return has_key_ ? &key_ : nullptr; }
   void DecodeError(DecodeResult r) {
+    if (r == DecodeResult::kUnauthenticated) ++s_.unauthenticated;
     ++s_.decode_errors;
     ++s_.decode_errors_by_reason[static_cast<std::size_t>(r)];
   }
@@ -111,6 +114,8 @@ class RigRun {
   std::unique_ptr<RigLog> log_;
   std::unique_ptr<DriverWatchdog> watchdog_;
   std::unique_ptr<DriverLink> link_;
+  AuthKey key_;
+  bool has_key_ = false;
   std::uint32_t hello_seq_ = 0;
   bool reopened_ = false;  // a reconnect HELLO was answered since the flag was cleared
   bool end_run_ = false;   // lockstep: FAULT 6 ends the run
@@ -119,8 +124,8 @@ class RigRun {
   PeerAddress controller_{};
   int n_ = 0;
 
-  std::uint8_t rx_[kMaxDatagramSize + 64];
-  std::uint8_t tx_[kMaxDatagramSize];
+  std::uint8_t rx_[kMaxWireDatagramSize + 64];
+  std::uint8_t tx_[kMaxWireDatagramSize];
   StateMessage state_;
   CommandMessage command_;
   FaultMessage fault_;
@@ -141,7 +146,7 @@ void RigRun::SendHello() {
   // stamped after the first one (the replayed-HELLO rule).
   hello_.header.t_ns = o_.lockstep ? static_cast<std::uint64_t>(rig_->now_ns()) : static_cast<std::uint64_t>(now);
   hello_.rate_hz = o_.config.rate_hz;
-  Send(tx_, EncodeHello(hello_, tx_, sizeof tx_));
+  Send(tx_, EncodeHello(hello_, tx_, sizeof tx_, key()));
   link_->HelloSent(hello_seq_++, now);
   ++s_.hellos_sent;
 }
@@ -186,12 +191,12 @@ int RigRun::Hello() {
       continue;
     }
     Header h;
-    if (const DecodeResult dr = DecodeHeader(rx_, r.size, &h); dr != DecodeResult::kOk) {
+    if (const DecodeResult dr = DecodeHeader(rx_, r.size, &h, key()); dr != DecodeResult::kOk) {
       DecodeError(dr);
       continue;
     }
     if (h.type == MessageType::kFault) {
-      if (const DecodeResult dr = DecodeFault(rx_, r.size, &fault_); dr != DecodeResult::kOk) {
+      if (const DecodeResult dr = DecodeFault(rx_, r.size, &fault_, key()); dr != DecodeResult::kOk) {
         DecodeError(dr);
         continue;
       }
@@ -220,7 +225,7 @@ int RigRun::Hello() {
       continue;
     }
     HelloMessage reply;
-    if (const DecodeResult dr = DecodeHello(rx_, r.size, &reply); dr != DecodeResult::kOk) {
+    if (const DecodeResult dr = DecodeHello(rx_, r.size, &reply, key()); dr != DecodeResult::kOk) {
       DecodeError(dr);
       continue;
     }
@@ -246,12 +251,12 @@ void RigRun::SendState(std::uint32_t seq, std::uint64_t t_ns) {
   state_.header.t_ns = t_ns;
   state_.header.flags = static_cast<std::uint16_t>((watchdog_->safe_mode() ? kStateFlagSafeMode : 0) |
                                                    (sensors.stale ? kStateFlagStale : 0));
-  Send(tx_, EncodeState(state_, tx_, sizeof tx_));
+  Send(tx_, EncodeState(state_, tx_, sizeof tx_, key()));
   ++s_.states_sent;
 }
 
 void RigRun::HandleFault(std::size_t size) {
-  if (const DecodeResult dr = DecodeFault(rx_, size, &fault_); dr != DecodeResult::kOk) {
+  if (const DecodeResult dr = DecodeFault(rx_, size, &fault_, key()); dr != DecodeResult::kOk) {
     DecodeError(dr);
     return;
   }
@@ -281,7 +286,7 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
     return false;
   }
   Header h;
-  if (const DecodeResult dr = DecodeHeader(rx_, size, &h); dr != DecodeResult::kOk) {
+  if (const DecodeResult dr = DecodeHeader(rx_, size, &h, key()); dr != DecodeResult::kOk) {
     DecodeError(dr);
     return false;
   }
@@ -295,7 +300,7 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
   }
   if (h.type == MessageType::kHello) {
     HelloMessage reply;
-    if (const DecodeResult dr = DecodeHello(rx_, size, &reply); dr != DecodeResult::kOk) {
+    if (const DecodeResult dr = DecodeHello(rx_, size, &reply, key()); dr != DecodeResult::kOk) {
       DecodeError(dr);
     } else if (reply.header.n_act == n_ && link_->OnHelloReply(reply.header.seq)) {
       reopened_ = true;  // the controller (restarted?) took the run up again
@@ -307,7 +312,7 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
     }
     return false;
   }
-  if (const DecodeResult dr = DecodeCommand(rx_, size, &command_); dr != DecodeResult::kOk) {
+  if (const DecodeResult dr = DecodeCommand(rx_, size, &command_, key()); dr != DecodeResult::kOk) {
     DecodeError(dr);
     return false;
   }
@@ -359,7 +364,7 @@ void RigRun::CloseTick(bool served, double command_offset_s) {
   if (tick.send_fault && watchdog_faults_.Allow(MonoNs())) {
     fault_ = MakeFault(kFaultWatchdog, state_.header.seq, static_cast<std::uint16_t>(n_), state_.header.t_ns,
                        "driver watchdog: 3 ticks without a valid COMMAND; every valve at its safe value");
-    Send(tx_, EncodeFault(fault_, tx_, sizeof tx_));
+    Send(tx_, EncodeFault(fault_, tx_, sizeof tx_, key()));
     ++s_.watchdog_faults_sent;
   } else if (tick.send_fault) {
     ++s_.watchdog_faults_suppressed;
@@ -419,6 +424,10 @@ int RigRun::Run() {
     return kRigExitBadInput;
   }
   try {
+    if (!o_.key_file.empty()) {
+      key_ = LoadKeyFile(o_.key_file);
+      has_key_ = true;
+    }
     rig_ = std::make_unique<SimRig>(o_.config);
     watchdog_ = std::make_unique<DriverWatchdog>(o_.watchdog);
     DriverLinkSettings ls;
@@ -545,7 +554,7 @@ void PrintSummary(const RigSummary& s) {
              "  commands in time {}, missed ticks {}, late {}, duplicate {}, clamped values {}\n"
              "  watchdog trips {} (FAULT 3 sent {}, rate-limited {}), vented ticks {}, controller faults {} "
              "(code 1: {}, 2: {}, 3: {}, 4: {}, 5: {}, 6: {}, other: {}), reconnects {}{}\n"
-             "  dropped: malformed {}, wrong type {}, wrong n_act {}, other peer {}; send errors {}\n"
+             "  dropped: malformed {} (unauthenticated {}), wrong type {}, wrong n_act {}, other peer {}; send errors {}\n"
              "  jitter p50/p99/max {}; plant step p50/p99/max {:.0f}/{:.0f}/{:.0f} us; log rows {}\n",
              s.ticks, s.wall_s, s.ticks_per_s, s.lockstep ? "lockstep" : "real time",
              s.stopped_by_signal ? ", stopped by signal" : "", s.commands_in_time, s.missed_ticks, s.late_commands,
@@ -553,8 +562,9 @@ void PrintSummary(const RigSummary& s) {
              s.watchdog_faults_suppressed, s.vented_ticks, s.controller_faults,
              s.controller_faults_by_code[1], s.controller_faults_by_code[2], s.controller_faults_by_code[3],
              s.controller_faults_by_code[4], s.controller_faults_by_code[5], s.controller_faults_by_code[6],
-             s.controller_faults_by_code[0], s.reconnects, s.shutdown_received ? ", ended by the controller's FAULT 6" : "",
-             s.decode_errors, s.wrong_type,
+             s.controller_faults_by_code[0], s.reconnects,
+             !s.shutdown_received ? "" : s.lockstep ? ", ended by the controller's FAULT 6" : ", FAULT 6 received",
+             s.decode_errors, s.unauthenticated, s.wrong_type,
              s.wrong_n_act, s.other_peer, s.send_errors, jitter, s.plant_p50_us, s.plant_p99_us, s.plant_max_us,
              s.log_rows);
   if (s.integration_failures > 0)
@@ -575,14 +585,14 @@ std::string RigSummaryJson(const RigSummary& s) {
       "\"duplicate_commands\":{},\"clamped_commands\":{},\"watchdog_trips\":{},\"watchdog_faults_sent\":{},"
       "\"watchdog_faults_suppressed\":{},\"vented_ticks\":{},"
       "\"controller_faults\":{},\"controller_faults_by_code\":{{\"1\":{},\"2\":{},\"3\":{},\"4\":{},\"5\":{},\"6\":{},\"other\":{}}},"
-      "\"reconnects\":{},\"shutdown_received\":{},"
+      "\"reconnects\":{},\"shutdown_received\":{},\"unauthenticated\":{},"
       "\"decode_errors\":{},\"decode_errors_by_reason\":{{{}}},\"oversized\":{},\"wrong_type\":{},\"wrong_n_act\":{},\"other_peer\":{},\"send_errors\":{},"
       "\"integration_failures\":{},\"log_rows\":{},\"jitter_us\":{},\"plant_us\":{{\"p50\":{},\"p99\":{},"
       "\"max\":{}}},\"wall_s\":{},\"ticks_per_s\":{},\"stopped_by_signal\":{}}}",
       s.lockstep, s.n_act, s.rate_hz, s.bound, s.hellos_sent, s.ticks, s.states_sent, s.commands_in_time,
       s.missed_ticks, s.late_commands, s.duplicate_commands, s.clamped_commands, s.watchdog_trips,
       s.watchdog_faults_sent, s.watchdog_faults_suppressed, s.vented_ticks, s.controller_faults, f[1], f[2], f[3],
-      f[4], f[5], f[6], f[0], s.reconnects, s.shutdown_received, s.decode_errors, by_reason, s.oversized, s.wrong_type,
+      f[4], f[5], f[6], f[0], s.reconnects, s.shutdown_received, s.unauthenticated, s.decode_errors, by_reason, s.oversized, s.wrong_type,
       s.wrong_n_act, s.other_peer, s.send_errors, s.integration_failures, s.log_rows,
       s.jitter_measured ? fmt::format("{{\"p50\":{},\"p99\":{},\"max\":{}}}", s.jitter_p50_us, s.jitter_p99_us,
                                       s.jitter_max_us)

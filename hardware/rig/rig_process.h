@@ -48,6 +48,7 @@ struct RigOptions {
   std::int64_t ticks = 0;                   ///< stop after this many ticks (0: no limit); the first limit wins
   std::string log_dir;                      ///< per-actuator CSV logs here (empty: none)
   std::string summary_path;                 ///< the summary as JSON here (empty: none)
+  std::string key_file;                     ///< authenticate the link with this key (empty: no key)
   double hello_interval_s = 0.5;            ///< HELLO retry period, and the reconnect limit [s]
   double hello_timeout_s = 10.0;            ///< give up waiting for the HELLO reply [s]
   double tick_timeout_s = 1.0;              ///< lockstep: wait for a COMMAND at most this long per tick [s]
@@ -61,7 +62,7 @@ struct RigOptions {
 /// Exit codes of RunRig.
 inline constexpr int kRigExitOk = 0;
 inline constexpr int kRigExitRuntimeError = 1;  ///< socket, log or plant setup failed
-inline constexpr int kRigExitBadInput = 2;      ///< bad options, or the controller's n_act differs (FAULT 4)
+inline constexpr int kRigExitBadInput = 2;      ///< bad options or key file, or the controller's n_act differs (FAULT 4)
 inline constexpr int kRigExitNoController = 3;  ///< no HELLO reply within hello_timeout_s
 
 struct RigSummary {
@@ -85,6 +86,7 @@ struct RigSummary {
   std::uint64_t reconnects = 0;          ///< runs re-opened by a HELLO reply after a reconnect
   bool shutdown_received = false;        ///< FAULT 6 arrived (a lockstep run ended on it)
   std::uint64_t decode_errors = 0;       ///< malformed datagrams (any Decode* failure, or oversized)
+  std::uint64_t unauthenticated = 0;     ///< with a key: datagrams without a valid tag (in decode_errors)
   std::array<std::uint64_t, kDecodeResultCount> decode_errors_by_reason{};  ///< by DecodeResult
   std::uint64_t oversized = 0;           ///< datagrams larger than any protocol message (in decode_errors)
   std::uint64_t wrong_type = 0;          ///< well formed, not a type the driver takes

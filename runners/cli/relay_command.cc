@@ -66,6 +66,8 @@ void AddRelayCommand(CLI::App& app) {
   cmd->add_option("--u-max", o->u_max, "The controller's upper command bound [V]")->capture_default_str();
   cmd->add_option("--u-safe", o->u_safe, "The controller's safe value [V]")->capture_default_str();
   cmd->add_option("--summary", o->summary_path, "Write the counts as JSON to FILE");
+  cmd->add_option("--key-file", o->key_file,
+                  "The link's key file (both ends'): the relay checks COMMANDs and re-seals rewritten STATEs with it");
   cmd->add_flag("--quiet", o->quiet, "No start line and no summary on stderr");
   cmd->add_flag("--force", *force, "Replace an existing --summary file");
   cmd->callback([o, force] {

@@ -14,6 +14,7 @@
 #include "pneuma/hardware/rig/rig_process.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
+#include "pneuma/hardware/protocol/udp.h"
 
 namespace pneuma::cli {
 namespace {
@@ -22,6 +23,7 @@ struct RigCliOptions {
   std::string controller;
   std::string bind = "udp://127.0.0.1:0";
   std::string config_path;
+  std::string key_file;
   int n_act = 40;
   double rate_hz = 200.0;
   std::string mode = "hand";
@@ -68,6 +70,14 @@ void RunRigCommand(const RigCliOptions& o) {
   r.hello_timeout_s = o.hello_timeout_s;
   r.tick_timeout_s = o.tick_timeout_s;
   r.quiet = o.quiet;
+  r.key_file = o.key_file;
+  try {
+    if (const std::string w = UnauthenticatedBindWarning("pneuma rig", ParseUdpUrl(o.bind), !o.key_file.empty());
+        !w.empty())
+      fmt::print(stderr, "{}\n", w);
+  } catch (const std::invalid_argument&) {
+    // a bad --bind: RunRig refuses it with its own message
+  }
   const int code = RunRig(r);
   if (code != kRigExitOk) throw CLI::RuntimeError(code);  // RunRig already printed why
 }
@@ -80,6 +90,8 @@ void AddRigCommand(CLI::App& app) {
       "rig", "Run the simulated hand (or chambers) as the hardware driver, speaking the wire protocol over UDP");
   cmd->add_option("--controller", o->controller, "Controller address udp://HOST:PORT")->required();
   cmd->add_option("--bind", o->bind, "The rig's own address (port 0: ephemeral)")->capture_default_str();
+  cmd->add_option("--key-file", o->key_file,
+                  "Authenticate the link: a file (mode 600) of 32+ secret bytes or 64+ hex digits, the controller's");
   cmd->add_option("--config", o->config_path, "Rig YAML file (keys: see hardware/rig_config.cc)")
       ->check(CLI::ExistingFile);
   o->n_act_opt = cmd->add_option("--n-act", o->n_act, "Actuators, 1..64 (hand mode: even)")

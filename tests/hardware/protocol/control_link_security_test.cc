@@ -76,3 +76,20 @@ TEST(RateLimiter, OnePerIntervalAndSuppressedAreCounted) {
 
 }  // namespace
 }  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+TEST(BindRule, ANonLoopbackBindWithoutAKeyWarnsNamingTheRisk) {
+  const PeerAddress any{0, 41000}, lan{0xC0A80105u, 41000}, local{kLoopbackIp, 41000};
+  const std::string w = UnauthenticatedBindWarning("mpc", any, false);
+  EXPECT_NE(w.find("mpc: warning: bound to udp://0.0.0.0:41000"), std::string::npos) << w;
+  EXPECT_NE(w.find("without --key-file"), std::string::npos) << w;
+  EXPECT_NE(w.find("forge"), std::string::npos) << w;
+  EXPECT_FALSE(UnauthenticatedBindWarning("rig", lan, false).empty());
+  EXPECT_TRUE(UnauthenticatedBindWarning("mpc", any, true).empty());
+  EXPECT_TRUE(UnauthenticatedBindWarning("mpc", local, false).empty());
+}
+
+}  // namespace
+}  // namespace pneuma
