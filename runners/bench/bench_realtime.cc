@@ -85,8 +85,12 @@ nlohmann::json RunAt(double rate, const BenchOptions& o, const std::filesystem::
   const auto rig_summary = dir / fmt::format("rig_{:.0f}.json", rate);
   const std::string addr = fmt::format("udp://127.0.0.1:{}", port);
   const double d = o.realtime_seconds;
-  const pid_t mpc = Spawn({o.pneuma_exe, "mpc", "--listen", addr, "--problem", "hand-40", "--solver", "boxddp",
-                           "--rate", fmt::format("{}", rate), "--duration", fmt::format("{}", d + 1.0), "--summary",
+  // One tick: the MPC plans at its problem's dt, so each rate gets hand-40
+  // with horizon.dt = 1 / rate (same N: the same work per plan).
+  const auto problem = dir / fmt::format("hand40_{:.0f}.yaml", rate);
+  std::ofstream(problem) << fmt::format("problem: hand-40\nhorizon: {{dt: {}}}\n", 1.0 / rate);
+  const pid_t mpc = Spawn({o.pneuma_exe, "mpc", "--listen", addr, "--problem", problem.string(), "--solver", "boxddp",
+                           "--duration", fmt::format("{}", d + 1.0), "--summary",
                            mpc_summary.string()},
                          dir / fmt::format("mpc_{:.0f}.log", rate));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the controller sets up its solver and binds

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -32,6 +33,7 @@ struct MpcOptions {
   std::string solver = "boxddp";
   std::string listen;
   std::string bind;  // empty: loopback only
+  std::string key_file;  // empty: no authentication
   std::string inject_planner_faults;  // test-only: KIND@START+LENGTH,...
   std::string problem;
   std::string controller = "mpc";
@@ -40,7 +42,7 @@ struct MpcOptions {
   double tolerance = MpcSettings{}.tolerance;
   double disturbance_gain = 0.0;
   double duration = 0;
-  double rate = 200;
+  double rate = 0;  // 0: the problem's 1 / dt (mpc) or 200 Hz (pidf)
   int rt_priority = 20;  // SCHED_FIFO of the reply thread; 0: none
   std::string log, summary;
   std::vector<std::string> sets;
@@ -71,6 +73,24 @@ std::unique_ptr<Solver> ResolveSolver(const std::string& spec, const std::string
     for (const auto& [k, v] : w["settings"].items())
       if (k != "max_iterations") solver->Set(k, v.is_string() ? v.get<std::string>() : v.dump());
   return solver;
+}
+
+// One tick (docs/link-security.md): the MPC plans at the problem's dt, so
+// it runs only at the rate 1 / dt; a rig at another rate is refused at its
+// HELLO. The PIDF has no planning step and takes any rate.
+void SetTick(const MpcOptions& o, const ProblemConfig& config, UdpLoopOptions& lo) {
+  if (o.controller != "mpc") {
+    lo.rate_hz = o.rate > 0 ? o.rate : 200.0;
+    return;
+  }
+  const double rate = 1.0 / config.dt;
+  if (o.rate > 0 && std::abs(o.rate * config.dt - 1.0) > 1e-9)
+    throw std::invalid_argument(fmt::format(
+        "--rate {} Hz but problem '{}' has horizon.dt {} s ({} Hz): the MPC ticks at its dt; set horizon.dt: {} "
+        "in the problem file or drop --rate",
+        o.rate, o.problem, config.dt, rate, 1.0 / o.rate));
+  lo.rate_hz = rate;
+  lo.tick_s = config.dt;
 }
 
 void RunMpc(const MpcOptions& o) {
@@ -110,7 +130,10 @@ void RunMpc(const MpcOptions& o) {
   UdpLoopOptions lo;
   lo.listen = FormatUdpUrl(listen);
   lo.duration_s = o.duration;
-  lo.rate_hz = o.rate;
+  lo.key_file = o.key_file;
+  SetTick(o, config, lo);
+  if (const std::string w = UnauthenticatedBindWarning("mpc", listen, !o.key_file.empty()); !w.empty())
+    fmt::print(stderr, "{}\n", w);
   lo.log_path = o.log;
   lo.synchronous_planning = o.sync;
   lo.stop = &g_stop;
@@ -163,6 +186,9 @@ void AddMpcCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--bind", o->bind,
                   "Bind this IPv4 address instead of loopback (e.g. 0.0.0.0); then --listen may be udp://:PORT");
+  cmd->add_option("--key-file", o->key_file,
+                  "Authenticate the link: a file (mode 600) of 32+ secret bytes or 64+ hex digits; the driver "
+                  "needs the same file (docs/link-security.md)");
   cmd->add_option("--inject-planner-faults", o->inject_planner_faults,
                   "TEST ONLY: make the planner throw or return NaN in windows KIND@START+LENGTH[,...] "
                   "(KIND throw|nan, seconds after start), e.g. throw@10+0.3,nan@20+1");
@@ -174,7 +200,10 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--disturbance-gain", o->disturbance_gain,
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
   cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");
-  cmd->add_option("--rate", o->rate, "Loop rate announced in HELLO replies [Hz]");
+  cmd->add_option("--rate", o->rate,
+                  "Loop rate announced in HELLO replies [Hz]; the MPC's is 1 / horizon.dt of its problem (a different "
+                  "value is refused), the PIDF's defaults to 200")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--rt-priority", o->rt_priority,
                   "SCHED_FIFO priority of the reply thread, 1..99 (default 20; 0: normal scheduling). "
                   "Without CAP_SYS_NICE a warning, and the normal policy")

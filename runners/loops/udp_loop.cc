@@ -15,6 +15,7 @@
 #include "pneuma/hardware/protocol/wire_protocol.h"
 #include "pneuma/common/realtime_priority.h"
 #include "pneuma/common/tracking_error.h"
+#include "pneuma/hardware/protocol/key_file.h"
 
 namespace pneuma {
 namespace {
@@ -43,7 +44,349 @@ nlohmann::json DropsJson(const SessionCounters& c) {
     malformed[DecodeResultName(static_cast<DecodeResult>(r))] = c.malformed[r];
   return {{"malformed", malformed},         {"wrong_type", c.wrong_type},
           {"no_run", c.no_run},             {"other_peer", c.other_peer},
-          {"faults_other_peer", c.faults_other_peer}, {"wrong_n_act", c.wrong_n_act}};
+          {"faults_other_peer", c.faults_other_peer}, {"wrong_n_act", c.wrong_n_act},
+          {"implausible_seq", c.implausible_seq}, {"implausible_time", c.implausible_time},
+          {"unauthenticated", c.unauthenticated}, {"replayed_hellos", c.replayed_hellos}};
+}
+
+int FaultSlot(uint32_t code) { return code >= 1 && code <= 6 ? static_cast<int>(code) : 0; }
+
+// The controller's half of the wire protocol over one socket, in named
+// steps; Run is the loop that strings them together.
+class UdpControllerLoop {
+ public:
+  UdpControllerLoop(Controller& c, const UdpLoopOptions& o);
+  UdpLoopSummary Run();
+
+ private:
+  void ReserveRecords();
+  void StartPlanning();
+  bool Finished() const;
+  void HandleDatagram(size_t size, PeerAddress from, uint64_t t_recv);
+  void NoteSessionEvents(const SessionAction& a, uint64_t t_recv);
+  void AnswerState(const SessionAction& a, uint64_t t_recv);
+  void FillSample(const SessionAction& a, uint64_t t_recv);
+  void Record(const SessionAction& a, const ReplyOutcome& r, uint16_t flags, double latency_us, uint64_t t_recv);
+  void ReportPlannerFailures(uint64_t now);
+  void SendFault(const FaultMessage& fault, PeerAddress to);
+  void Send(size_t len, PeerAddress to);
+  void Shutdown();
+  void Summarize();
+  void WriteLog() const;
+
+  const AuthKey* key() const { return has_key_ ? &key_ : nullptr; }
+
+  Controller& c_;
+  const UdpLoopOptions& o_;
+  AuthKey key_;
+  bool has_key_;
+  UdpSocket socket_;
+  ProtocolSession session_;
+  const int n_, nj_;
+  const double period_us_;
+  UdpLoopSummary summary_;
+  // Everything the loop records is sized up front (ReserveRecords).
+  std::vector<double> reply_us_, lag_ms_, first_use_age_ms_;
+  std::vector<TickRecord> ticks_;
+  std::vector<float> tick_p_, tick_u_, tick_pdes_, tick_th_, tick_thdes_;
+  std::vector<TrackingError> pressure_error_, angle_error_;
+  std::array<double, kMaxActuators> pdes_{}, th_{}, th_des_{};  // this tick's; joints <= actuators
+  uint8_t in_[kMaxWireDatagramSize], out_[kMaxWireDatagramSize];
+  double u_[kMaxActuators];
+  PlantSample sample_;
+  uint64_t started_ns_ = 0;
+  // Planner failure episodes (FAULT 2): from the first failed plan to the
+  // next good one, seen through the planner's counters.
+  RateLimiter planner_faults_;
+  uint64_t seen_failures_ = 0, seen_successes_ = 0;
+  bool planner_failing_ = false;
+  FaultMessage planner_fault_;
+};
+
+SessionSettings LoopSession(const Controller& c, const UdpLoopOptions& o, const AuthKey* key) {
+  SessionSettings ss;
+  ss.n_act = c.n_act();
+  ss.rate_hz = o.rate_hz;
+  ss.tick_s = o.tick_s;
+  ss.key = key;
+  return ss;
+}
+
+UdpControllerLoop::UdpControllerLoop(Controller& c, const UdpLoopOptions& o)
+    : c_(c),
+      o_(o),
+      key_(o.key_file.empty() ? AuthKey{} : LoadKeyFile(o.key_file)),
+      has_key_(!o.key_file.empty()),
+      socket_(ParseUdpUrl(o.listen)),
+      session_(LoopSession(c, o, key())),
+      n_(c.n_act()),
+      nj_(c.n_joints()),
+      period_us_(1e6 / o.rate_hz),
+      pressure_error_(static_cast<size_t>(c.n_act())),
+      angle_error_(static_cast<size_t>(c.n_joints())),
+      planner_faults_(o.planner_fault_interval_ns) {
+  if (o.on_bound) o.on_bound(socket_.local_port(), o.on_bound_ctx);
+  ReserveRecords();
+}
+
+void UdpControllerLoop::ReserveRecords() {
+  const size_t capacity =
+      static_cast<size_t>(std::max(1.0, (o_.duration_s > 0 ? o_.duration_s : 600) * o_.rate_hz * 1.2)) + 1000;
+  reply_us_.reserve(capacity);
+  lag_ms_.reserve(capacity);
+  first_use_age_ms_.reserve(capacity);
+  if (o_.log_path.empty()) return;
+  ticks_.reserve(capacity);
+  tick_p_.reserve(capacity * n_);
+  tick_u_.reserve(capacity * n_);
+  tick_pdes_.reserve(capacity * n_);
+  tick_th_.reserve(capacity * nj_);
+  tick_thdes_.reserve(capacity * nj_);
+}
+
+void UdpControllerLoop::StartPlanning() {
+  if (!o_.synchronous_planning) c_.StartPlanner();
+  // After the planner started: it keeps the normal policy (no inheritance).
+  if (const std::string why = RaiseThreadToRealtime(o_.rt_priority); !why.empty())
+    fmt::print(stderr, "mpc: warning: reply thread stays {} ({}); replies can wait for a busy core. "
+               "Run with CAP_SYS_NICE (or as root), or pass --rt-priority 0 to ask for none.\n",
+               ThreadSchedulingName(), why);
+  summary_.reply_scheduling = ThreadSchedulingName();
+}
+
+// Duration counts plant time (lockstep drivers run faster than the wall
+// clock); a driver that stops sending ends the run 10 s of wall time later.
+bool UdpControllerLoop::Finished() const {
+  if (o_.stop && o_.stop->load()) return true;
+  return o_.duration_s > 0 && started_ns_ &&
+         (session_.plant_time() >= o_.duration_s || NowNs() - started_ns_ > (o_.duration_s + 10.0) * 1e9);
+}
+
+UdpLoopSummary UdpControllerLoop::Run() {
+  StartPlanning();
+  while (!Finished()) {
+    const UdpRecvResult rr = socket_.RecvFrom(in_, sizeof in_, 20000);
+    if (rr.status == UdpStatus::kTruncated) ++summary_.oversized;  // bigger than any protocol datagram
+    if (rr.status == UdpStatus::kOk) HandleDatagram(rr.size, rr.from, NowNs());
+  }
+  c_.StopPlanner();
+  Shutdown();
+  Summarize();
+  WriteLog();
+  return summary_;
+}
+
+void UdpControllerLoop::HandleDatagram(size_t size, PeerAddress from, uint64_t t_recv) {
+  const SessionAction action = session_.Handle(in_, size, from, static_cast<int64_t>(t_recv));
+  NoteSessionEvents(action, t_recv);
+  if (action.reply == SessionReply::kHello) {
+    Send(EncodeHello(action.hello, out_, sizeof out_, key()), action.to);
+  } else if (action.reply == SessionReply::kCommand) {
+    AnswerState(action, t_recv);
+  }
+  if (action.send_fault) {
+    SendFault(action.fault, action.to);
+  }
+  ReportPlannerFailures(t_recv);
+}
+
+void UdpControllerLoop::NoteSessionEvents(const SessionAction& a, uint64_t t_recv) {
+  if (a.new_run) {
+    c_.Reset();
+    ++summary_.hellos;
+    if (!started_ns_) started_ns_ = t_recv;
+  }
+  if (a.fault_received) {
+    ++summary_.faults_received;
+    ++summary_.faults_received_by_code[FaultSlot(session_.last_fault_received().code)];
+  }
+}
+
+void UdpControllerLoop::FillSample(const SessionAction& a, uint64_t t_recv) {
+  const StateMessage& st = session_.latest_state();
+  sample_.t = session_.plant_time();
+  sample_.received_ns = t_recv;
+  sample_.seq = st.header.seq;
+  sample_.n_act = n_;
+  sample_.p_c = st.p_c;
+  sample_.p_r = st.p_r;
+  for (int i = 0; i < n_; ++i) {
+    sample_.p[i] = st.p[i];
+    sample_.v[i] = st.v[i];
+    sample_.v_dot[i] = st.v_dot[i];
+  }
+  sample_.bad_mask = a.safe_mask;
+  sample_.answered = false;
+}
+
+// The reply path: the command for the newest accepted state, from the
+// current policy, sent at once; the planner gets the sample afterwards.
+void UdpControllerLoop::AnswerState(const SessionAction& a, uint64_t t_recv) {
+  FillSample(a, t_recv);
+  if (a.state_advanced && o_.synchronous_planning) c_.PlanNow(sample_);
+  const ReplyOutcome r = c_.Reply(sample_, NowNs(), u_);
+  CommandMessage cmd;
+  cmd.header = a.command_header;
+  if (r.flags & kReplySafe) cmd.header.flags |= kCommandFlagSafeValue;
+  if (r.flags & kReplyPastHorizon) cmd.header.flags |= kCommandFlagPastHorizon;
+  cmd.policy_age_ns = r.policy_age_ns;
+  for (int i = 0; i < n_; ++i) cmd.u[i] = u_[i];
+  Send(EncodeCommand(cmd, out_, sizeof out_, key()), a.to);
+  // The asynchronous planner gets the sample once answered: it plans for
+  // the next tick, from the state the command just sent will lead to.
+  if (a.state_advanced && !o_.synchronous_planning) {
+    sample_.answered = true;
+    for (int i = 0; i < n_; ++i) sample_.u_answered[i] = u_[i];
+    c_.Offer(sample_);
+  }
+  Record(a, r, cmd.header.flags, (NowNs() - t_recv) * 1e-3, t_recv);
+}
+
+// Counters, latency, tracking metrics and the tick log of one reply.
+void UdpControllerLoop::Record(const SessionAction& a, const ReplyOutcome& r, uint16_t flags, double latency_us,
+                               uint64_t t_recv) {
+  ++summary_.states_answered;
+  if (r.flags & kReplySafe) ++summary_.safe_replies;
+  if (r.flags & kReplyPastHorizon) ++summary_.past_horizon_replies;
+  if (a.safe_mask != 0) ++summary_.bad_sensor_replies;
+  if (latency_us > period_us_) ++summary_.late_replies;
+  if (reply_us_.size() < reply_us_.capacity()) reply_us_.push_back(latency_us);
+  if (r.first_use_of_policy && lag_ms_.size() < lag_ms_.capacity()) {
+    lag_ms_.push_back(r.policy_lag_ns * 1e-6);
+    first_use_age_ms_.push_back(r.policy_first_use_age_ns * 1e-6);
+  }
+  if (!a.state_advanced) return;
+  // What each actuator and joint should be at, evaluated once per tick for
+  // the metrics and the log.
+  const PlantSample& s = sample_;
+  for (int i = 0; i < n_; ++i) pdes_[i] = c_.DesiredPressure(i, s.t);
+  for (int j = 0; j < nj_; ++j) c_.Angle(j, s, th_[j], th_des_[j]);
+  if (s.t >= o_.settle_s) {
+    for (int i = 0; i < n_; ++i)
+      if (!((s.bad_mask >> i) & 1u)) pressure_error_[i].Add((pdes_[i] - s.p[i]) * 1e-3);
+    for (int j = 0; j < nj_; ++j)
+      if (!((s.bad_mask >> (2 * j)) & 3u)) angle_error_[j].Add(th_des_[j] - th_[j]);  // both muscles make the angle
+  }
+  if (o_.log_path.empty() || ticks_.size() >= ticks_.capacity()) return;
+  const PlannerStats ps = c_.planner_stats();
+  ticks_.push_back({s.seq, flags, static_cast<float>(s.t), static_cast<float>(latency_us),
+                    static_cast<float>(r.policy_age_ns * 1e-6), static_cast<float>(ps.last_plan_s * 1e3),
+                    static_cast<uint32_t>(ps.last_iterations), t_recv});
+  for (int i = 0; i < n_; ++i) {
+    tick_p_.push_back(static_cast<float>(s.p[i] * 1e-3));
+    tick_u_.push_back(static_cast<float>(u_[i]));
+    tick_pdes_.push_back(static_cast<float>(pdes_[i] * 1e-3));
+  }
+  for (int j = 0; j < nj_; ++j) {
+    tick_th_.push_back(static_cast<float>(th_[j]));
+    tick_thdes_.push_back(static_cast<float>(th_des_[j]));
+  }
+}
+
+// FAULT 2 once per planner failure episode (rate-limited), to the run's
+// peer. Failures and successes between two datagrams: a success seen ends
+// the episode, so the newest outcome is assumed good.
+void UdpControllerLoop::ReportPlannerFailures(uint64_t now) {
+  const PlannerStats ps = c_.planner_stats();
+  const uint64_t successes = ps.plans >= ps.failures ? ps.plans - ps.failures : 0;
+  const bool failed = ps.failures > seen_failures_, succeeded = successes > seen_successes_;
+  seen_failures_ = std::max(seen_failures_, ps.failures);
+  seen_successes_ = std::max(seen_successes_, successes);
+  if (failed && !planner_failing_) {
+    ++summary_.planner_failure_episodes;
+    if (session_.in_run() && planner_faults_.Allow(static_cast<int64_t>(now))) {
+      planner_fault_ = MakeFault(kFaultPlannerFailure, session_.latest_state().header.seq,
+                                 static_cast<uint16_t>(n_), session_.latest_state().header.t_ns,
+                                 "planner failure: the last good policy is used until its horizon, then safe values");
+      SendFault(planner_fault_, session_.peer());
+    } else {
+      ++summary_.faults_suppressed;
+    }
+  }
+  if (failed) planner_failing_ = true;
+  if (succeeded) planner_failing_ = false;
+}
+
+void UdpControllerLoop::SendFault(const FaultMessage& fault, PeerAddress to) {
+  Send(EncodeFault(fault, out_, sizeof out_, key()), to);
+  ++summary_.faults_sent;
+  ++summary_.faults_sent_by_code[FaultSlot(fault.code)];
+}
+
+void UdpControllerLoop::Send(size_t len, PeerAddress to) {
+  if (len) socket_.SendTo(out_, len, to);
+}
+
+// Spec "shutdown": one last COMMAND with every valve at its safe value, then
+// FAULT 6, so a lockstep driver ends its run and a real-time one knows.
+void UdpControllerLoop::Shutdown() {
+  if (!session_.in_run()) return;
+  CommandMessage cmd;
+  cmd.header = session_.ShutdownCommandHeader();
+  for (int i = 0; i < n_; ++i) cmd.u[i] = c_.u_safe();
+  Send(EncodeCommand(cmd, out_, sizeof out_, key()), session_.peer());
+  const bool by_signal = o_.stop && o_.stop->load();
+  SendFault(session_.ShutdownFault(by_signal ? "shutdown: the controller was stopped (signal)"
+                                             : "shutdown: the controller's duration ended"),
+            session_.peer());
+}
+
+void UdpControllerLoop::Summarize() {
+  UdpLoopSummary& s = summary_;
+  const PlannerStats ps = c_.planner_stats();
+  s.plans = ps.plans;
+  s.planner_failures = ps.failures;
+  s.planner_overruns = ps.overruns;
+  const SessionCounters& sc = session_.counters();
+  s.dropped = sc.Dropped() + s.oversized;
+  s.drops = DropsJson(sc);
+  s.states_newer = sc.states_newer;
+  s.states_duplicate = sc.states_duplicate;
+  s.states_older = sc.states_older;
+  s.hellos_rejected = sc.hellos_rejected;
+  s.hellos_wrong_rate = sc.hellos_wrong_rate;
+  s.hellos_busy = sc.hellos_busy;
+  s.unauthenticated = sc.unauthenticated;
+  s.bad_sensor_episodes = sc.bad_sensor_episodes;
+  s.faults_suppressed += sc.protocol_faults_suppressed + sc.hello_faults_suppressed +
+                         sc.bad_sensor_faults_suppressed + sc.busy_faults_suppressed;
+  s.reply_us_p50 = Percentile(reply_us_, 0.5);
+  s.reply_us_p99 = Percentile(reply_us_, 0.99);
+  s.reply_us_max = reply_us_.empty() ? 0 : reply_us_.back();
+  s.lag_ms_p50 = Percentile(lag_ms_, 0.5);
+  s.lag_ms_p99 = Percentile(lag_ms_, 0.99);
+  s.first_use_age_ms_p50 = Percentile(first_use_age_ms_, 0.5);
+  s.first_use_age_ms_p99 = Percentile(first_use_age_ms_, 0.99);
+  for (const TrackingError& e : pressure_error_) {
+    s.rmse_kPa.push_back(e.Rmse());
+    s.max_error_kPa.push_back(e.max_abs);
+  }
+  for (const TrackingError& e : angle_error_) {
+    s.angle_rmse_rad.push_back(e.Rmse());
+    s.angle_max_error_rad.push_back(e.max_abs);
+  }
+}
+
+void UdpControllerLoop::WriteLog() const {
+  if (o_.log_path.empty()) return;
+  std::ofstream log(o_.log_path);
+  if (!log) throw std::runtime_error(fmt::format("{}: cannot write the tick log", o_.log_path));
+  const size_t n = static_cast<size_t>(n_), nj = static_cast<size_t>(nj_);
+  for (size_t i = 0; i < ticks_.size(); ++i) {
+    const TickRecord& tr = ticks_[i];
+    nlohmann::json j = {{"seq", tr.seq},           {"t", tr.t},
+                        {"reply_us", tr.reply_us}, {"policy_age_ms", tr.policy_age_ms},
+                        {"plan_ms", tr.plan_ms},   {"iterations", tr.iterations},
+                        {"flags", tr.flags},       {"mono_ns", tr.received_ns}};
+    j["p_kPa"] = std::vector<float>(tick_p_.begin() + i * n, tick_p_.begin() + (i + 1) * n);
+    j["u"] = std::vector<float>(tick_u_.begin() + i * n, tick_u_.begin() + (i + 1) * n);
+    j["pdes_kPa"] = std::vector<float>(tick_pdes_.begin() + i * n, tick_pdes_.begin() + (i + 1) * n);  // NaN (null) where the problem tracks an angle
+    if (nj > 0) {
+      j["th_rad"] = std::vector<float>(tick_th_.begin() + i * nj, tick_th_.begin() + (i + 1) * nj);
+      j["thdes_rad"] = std::vector<float>(tick_thdes_.begin() + i * nj, tick_thdes_.begin() + (i + 1) * nj);
+    }
+    log << j.dump() << "\n";
+  }
 }
 
 }  // namespace
@@ -66,14 +409,19 @@ nlohmann::json UdpLoopSummary::ToJson() const {
           {"drops", drops},
           {"oversized", oversized},
           {"hellos_rejected", hellos_rejected},
+          {"hellos_wrong_rate", hellos_wrong_rate},
+          {"hellos_busy", hellos_busy},
+          {"unauthenticated", unauthenticated},
           {"bad_sensor_episodes", bad_sensor_episodes},
           {"planner_failure_episodes", planner_failure_episodes},
           {"faults",
-           {{"sent", {{"1", faults_sent_by_code[1]}, {"2", faults_sent_by_code[2]}, {"4", faults_sent_by_code[4]}}},
+           {{"sent", {{"1", faults_sent_by_code[1]}, {"2", faults_sent_by_code[2]}, {"4", faults_sent_by_code[4]},
+                      {"5", faults_sent_by_code[5]}, {"6", faults_sent_by_code[6]}}},
             {"suppressed", faults_suppressed},
             {"received",
              {{"1", faults_received_by_code[1]}, {"2", faults_received_by_code[2]},
               {"3", faults_received_by_code[3]}, {"4", faults_received_by_code[4]},
+              {"5", faults_received_by_code[5]}, {"6", faults_received_by_code[6]},
               {"other", faults_received_by_code[0]}}}}}};
   // What the problem tracks: pressures per actuator, or joint angles.
   if (angle_rmse_rad.empty()) {
@@ -87,248 +435,8 @@ nlohmann::json UdpLoopSummary::ToJson() const {
 }
 
 UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
-  UdpSocket socket(ParseUdpUrl(o.listen));
-  if (o.on_bound) o.on_bound(socket.local_port(), o.on_bound_ctx);
-  SessionSettings ss;
-  ss.n_act = c.n_act();
-  ss.rate_hz = o.rate_hz;
-  ProtocolSession session(ss);
-  const int n = c.n_act();
-  const double period_us = 1e6 / o.rate_hz;
-  // Everything the loop records is sized up front.
-  const size_t capacity = static_cast<size_t>(std::max(1.0, (o.duration_s > 0 ? o.duration_s : 600) * o.rate_hz * 1.2)) + 1000;
-  std::vector<double> reply_us, lag_ms, first_use_age_ms;
-  reply_us.reserve(capacity);
-  lag_ms.reserve(capacity);
-  first_use_age_ms.reserve(capacity);
-  std::vector<TickRecord> ticks;
-  const int nj = c.n_joints();
-  std::vector<float> tick_p, tick_u, tick_pdes, tick_th, tick_thdes;
-  if (!o.log_path.empty()) {
-    ticks.reserve(capacity);
-    tick_p.reserve(capacity * n);
-    tick_u.reserve(capacity * n);
-    tick_pdes.reserve(capacity * n);
-    tick_th.reserve(capacity * nj);
-    tick_thdes.reserve(capacity * nj);
-  }
-  std::vector<TrackingError> pressure_error(n), angle_error(nj);
-  std::array<double, kMaxActuators> pdes{}, th{}, th_des{};  // this tick's; joints <= actuators
-  UdpLoopSummary summary;
-  uint8_t in[kMaxDatagramSize], out[kMaxDatagramSize];
-  double u[kMaxActuators];
-  PlantSample sample;
-  PeerAddress last_peer{};
-  bool have_peer = false;
-  uint32_t last_seq = 0;
-  uint64_t started_ns = 0;
-  // Planner failure episodes (FAULT 2): from the first failed plan to the
-  // next good one, seen through the planner's counters.
-  RateLimiter planner_faults(o.planner_fault_interval_ns);
-  uint64_t seen_failures = 0, seen_successes = 0;
-  bool planner_failing = false;
-  FaultMessage planner_fault;
-  if (!o.synchronous_planning) c.StartPlanner();
-  // After the planner started: it keeps the normal policy (no inheritance).
-  if (const std::string why = RaiseThreadToRealtime(o.rt_priority); !why.empty())
-    fmt::print(stderr, "mpc: warning: reply thread stays {} ({}); replies can wait for a busy core. "
-               "Run with CAP_SYS_NICE (or as root), or pass --rt-priority 0 to ask for none.\n",
-               ThreadSchedulingName(), why);
-  summary.reply_scheduling = ThreadSchedulingName();
-  for (;;) {
-    if (o.stop && o.stop->load()) break;
-    // Duration counts plant time (lockstep drivers run faster than the wall
-    // clock); a driver that stops sending ends the run 10 s of wall time later.
-    if (o.duration_s > 0 && started_ns &&
-        (session.plant_time() >= o.duration_s || NowNs() - started_ns > (o.duration_s + 10.0) * 1e9))
-      break;
-    const UdpRecvResult rr = socket.RecvFrom(in, sizeof in, 20000);
-    if (rr.status == UdpStatus::kTruncated) ++summary.oversized;  // bigger than any protocol datagram
-    if (rr.status != UdpStatus::kOk) continue;
-    const uint64_t t_recv = NowNs();
-    const SessionAction action = session.Handle(in, rr.size, rr.from, static_cast<int64_t>(t_recv));
-    if (action.new_run) {
-      c.Reset();
-      ++summary.hellos;
-      if (!started_ns) started_ns = t_recv;
-    }
-    if (action.fault_received) {
-      ++summary.faults_received;
-      const uint32_t code = session.last_fault_received().code;
-      ++summary.faults_received_by_code[code >= 1 && code <= 4 ? code : 0];
-    }
-    if (action.reply == SessionReply::kHello) {
-      const size_t len = EncodeHello(action.hello, out, sizeof out);
-      if (len) socket.SendTo(out, len, action.to);
-    } else if (action.reply == SessionReply::kCommand) {
-      const StateMessage& st = session.latest_state();
-      sample.t = session.plant_time();
-      sample.received_ns = t_recv;
-      sample.seq = st.header.seq;
-      sample.n_act = n;
-      sample.p_c = st.p_c;
-      sample.p_r = st.p_r;
-      for (int a = 0; a < n; ++a) {
-        sample.p[a] = st.p[a];
-        sample.v[a] = st.v[a];
-        sample.v_dot[a] = st.v_dot[a];
-      }
-      sample.bad_mask = action.safe_mask;
-      sample.answered = false;
-      if (action.state_advanced && o.synchronous_planning) c.PlanNow(sample);
-      const ReplyOutcome r = c.Reply(sample, NowNs(), u);
-      CommandMessage cmd;
-      cmd.header = action.command_header;
-      if (r.flags & kReplySafe) cmd.header.flags |= kCommandFlagSafeValue;
-      if (r.flags & kReplyPastHorizon) cmd.header.flags |= kCommandFlagPastHorizon;
-      cmd.policy_age_ns = r.policy_age_ns;
-      for (int a = 0; a < n; ++a) cmd.u[a] = u[a];
-      const size_t len = EncodeCommand(cmd, out, sizeof out);
-      if (len) socket.SendTo(out, len, action.to);
-      // The asynchronous planner gets the sample once answered: it plans for
-      // the next tick, from the state the command just sent will lead to.
-      if (action.state_advanced && !o.synchronous_planning) {
-        sample.answered = true;
-        for (int a = 0; a < n; ++a) sample.u_answered[a] = u[a];
-        c.Offer(sample);
-      }
-      const double latency_us = (NowNs() - t_recv) * 1e-3;
-      ++summary.states_answered;
-      if (r.flags & kReplySafe) ++summary.safe_replies;
-      if (r.flags & kReplyPastHorizon) ++summary.past_horizon_replies;
-      if (action.safe_mask != 0) ++summary.bad_sensor_replies;
-      if (latency_us > period_us) ++summary.late_replies;
-      if (reply_us.size() < reply_us.capacity()) reply_us.push_back(latency_us);
-      if (r.first_use_of_policy && lag_ms.size() < lag_ms.capacity()) {
-        lag_ms.push_back(r.policy_lag_ns * 1e-6);
-        first_use_age_ms.push_back(r.policy_first_use_age_ns * 1e-6);
-      }
-      last_peer = action.to;
-      have_peer = true;
-      last_seq = cmd.header.seq;
-      if (action.state_advanced) {
-        // What each actuator and joint should be at, evaluated once per tick
-        // for the metrics and the log.
-        for (int a = 0; a < n; ++a) pdes[a] = c.DesiredPressure(a, sample.t);
-        for (int j = 0; j < nj; ++j) c.Angle(j, sample, th[j], th_des[j]);
-        if (sample.t >= o.settle_s) {
-          for (int a = 0; a < n; ++a)
-            if (!((sample.bad_mask >> a) & 1u)) pressure_error[a].Add((pdes[a] - sample.p[a]) * 1e-3);
-          for (int j = 0; j < nj; ++j)
-            if (!((sample.bad_mask >> (2 * j)) & 3u)) angle_error[j].Add(th_des[j] - th[j]);  // both muscles make the angle
-        }
-        if (!o.log_path.empty() && ticks.size() < ticks.capacity()) {
-          const PlannerStats ps = c.planner_stats();
-          ticks.push_back({sample.seq, cmd.header.flags, static_cast<float>(sample.t), static_cast<float>(latency_us),
-                           static_cast<float>(r.policy_age_ns * 1e-6), static_cast<float>(ps.last_plan_s * 1e3),
-                           static_cast<uint32_t>(ps.last_iterations), t_recv});
-          for (int a = 0; a < n; ++a) {
-            tick_p.push_back(static_cast<float>(sample.p[a] * 1e-3));
-            tick_u.push_back(static_cast<float>(u[a]));
-            tick_pdes.push_back(static_cast<float>(pdes[a] * 1e-3));
-          }
-          for (int j = 0; j < nj; ++j) {
-            tick_th.push_back(static_cast<float>(th[j]));
-            tick_thdes.push_back(static_cast<float>(th_des[j]));
-          }
-        }
-      }
-    }
-    if (action.send_fault) {
-      const size_t len = EncodeFault(action.fault, out, sizeof out);
-      if (len) socket.SendTo(out, len, action.to);
-      ++summary.faults_sent;
-      ++summary.faults_sent_by_code[action.fault.code <= 4 ? action.fault.code : 0];
-    }
-    // FAULT 2 once per planner failure episode (rate-limited), to the run's
-    // peer. Failures and successes between two datagrams: a success seen
-    // ends the episode, so the newest outcome is assumed good.
-    const PlannerStats ps = c.planner_stats();
-    const uint64_t successes = ps.plans >= ps.failures ? ps.plans - ps.failures : 0;
-    const bool failed = ps.failures > seen_failures, succeeded = successes > seen_successes;
-    seen_failures = std::max(seen_failures, ps.failures);
-    seen_successes = std::max(seen_successes, successes);
-    if (failed && !planner_failing) {
-      ++summary.planner_failure_episodes;
-      if (session.in_run() && planner_faults.Allow(static_cast<int64_t>(t_recv))) {
-        planner_fault = MakeFault(kFaultPlannerFailure, session.latest_state().header.seq,
-                                  static_cast<uint16_t>(n), session.latest_state().header.t_ns,
-                                  "planner failure: the last good policy is used until its horizon, then safe values");
-        const size_t len = EncodeFault(planner_fault, out, sizeof out);
-        if (len) socket.SendTo(out, len, session.peer());
-        ++summary.faults_sent;
-        ++summary.faults_sent_by_code[2];
-      } else {
-        ++summary.faults_suppressed;
-      }
-    }
-    if (failed) planner_failing = true;
-    if (succeeded) planner_failing = false;
-  }
-  c.StopPlanner();
-  // Shutdown: one last COMMAND with every valve at its safe value.
-  if (have_peer) {
-    CommandMessage cmd;
-    cmd.header.type = MessageType::kCommand;
-    cmd.header.seq = last_seq;
-    cmd.header.n_act = static_cast<uint16_t>(n);
-    cmd.header.flags = kCommandFlagSafeValue;
-    for (int a = 0; a < n; ++a) cmd.u[a] = c.u_safe();
-    const size_t len = EncodeCommand(cmd, out, sizeof out);
-    if (len) socket.SendTo(out, len, last_peer);
-  }
-  const PlannerStats ps = c.planner_stats();
-  summary.plans = ps.plans;
-  summary.planner_failures = ps.failures;
-  summary.planner_overruns = ps.overruns;
-  const SessionCounters& sc = session.counters();
-  summary.dropped = sc.Dropped() + summary.oversized;
-  summary.drops = DropsJson(sc);
-  summary.states_newer = sc.states_newer;
-  summary.states_duplicate = sc.states_duplicate;
-  summary.states_older = sc.states_older;
-  summary.hellos_rejected = sc.hellos_rejected;
-  summary.bad_sensor_episodes = sc.bad_sensor_episodes;
-  summary.faults_suppressed +=
-      sc.protocol_faults_suppressed + sc.hello_faults_suppressed + sc.bad_sensor_faults_suppressed;
-  summary.reply_us_p50 = Percentile(reply_us, 0.5);
-  summary.reply_us_p99 = Percentile(reply_us, 0.99);
-  summary.reply_us_max = reply_us.empty() ? 0 : reply_us.back();
-  summary.lag_ms_p50 = Percentile(lag_ms, 0.5);
-  summary.lag_ms_p99 = Percentile(lag_ms, 0.99);
-  summary.first_use_age_ms_p50 = Percentile(first_use_age_ms, 0.5);
-  summary.first_use_age_ms_p99 = Percentile(first_use_age_ms, 0.99);
-  for (const TrackingError& e : pressure_error) {
-    summary.rmse_kPa.push_back(e.Rmse());
-    summary.max_error_kPa.push_back(e.max_abs);
-  }
-  for (const TrackingError& e : angle_error) {
-    summary.angle_rmse_rad.push_back(e.Rmse());
-    summary.angle_max_error_rad.push_back(e.max_abs);
-  }
-  if (!o.log_path.empty()) {
-    std::ofstream log(o.log_path);
-    if (!log) throw std::runtime_error(fmt::format("{}: cannot write the tick log", o.log_path));
-    for (size_t i = 0; i < ticks.size(); ++i) {
-      const TickRecord& tr = ticks[i];
-      nlohmann::json j = {{"seq", tr.seq},           {"t", tr.t},
-                          {"reply_us", tr.reply_us}, {"policy_age_ms", tr.policy_age_ms},
-                          {"plan_ms", tr.plan_ms},   {"iterations", tr.iterations},
-                          {"flags", tr.flags},       {"mono_ns", tr.received_ns}};
-      std::vector<float> p(tick_p.begin() + i * n, tick_p.begin() + (i + 1) * n);
-      std::vector<float> uu(tick_u.begin() + i * n, tick_u.begin() + (i + 1) * n);
-      std::vector<float> pd(tick_pdes.begin() + i * n, tick_pdes.begin() + (i + 1) * n);
-      j["p_kPa"] = p;
-      j["u"] = uu;
-      j["pdes_kPa"] = pd;  // NaN (null) where the problem tracks an angle
-      if (nj > 0) {
-        j["th_rad"] = std::vector<float>(tick_th.begin() + i * nj, tick_th.begin() + (i + 1) * nj);
-        j["thdes_rad"] = std::vector<float>(tick_thdes.begin() + i * nj, tick_thdes.begin() + (i + 1) * nj);
-      }
-      log << j.dump() << "\n";
-    }
-  }
-  return summary;
+  UdpControllerLoop loop(c, o);
+  return loop.Run();
 }
 
 }  // namespace pneuma

@@ -17,6 +17,13 @@ struct UdpLoopOptions {
   std::string listen = "udp://127.0.0.1:0";
   double duration_s = 0;        ///< plant time [s]; 0: until stopped (SIGINT/SIGTERM or `stop`)
   double rate_hz = 200;         ///< announced in HELLO replies; deadline for reply latency
+  /// The planner's tick, the problem's dt [s]: a HELLO at another rate than
+  /// 1 / tick_s is refused with FAULT 4 saying how to fix it (one tick:
+  /// plan-ahead, warm-start shift and overrun counts use dt). 0: any rate.
+  double tick_s = 0;
+  /// Authenticate the link with this key (hardware/key_file.h; empty: no
+  /// key). A bad key file throws std::invalid_argument naming it.
+  std::string key_file;
   double settle_s = 0.25;       ///< tracking metrics skip the run's first settle_s of plant time
   std::string log_path;         ///< per-tick JSONL log (written at the end)
   bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
@@ -39,11 +46,14 @@ struct UdpLoopSummary {
   uint64_t past_horizon_replies = 0;   ///< the policy ran out: safe values, flag bit 1
   uint64_t bad_sensor_replies = 0;     ///< replies with at least one actuator vented for bad sensors
   uint64_t oversized = 0;              ///< datagrams larger than any protocol message (dropped)
-  uint64_t hellos_rejected = 0;
+  uint64_t hellos_rejected = 0;       ///< wrong n_act or rate (FAULT 4)
+  uint64_t hellos_wrong_rate = 0;     ///< ... of which the rate is not 1 / tick_s
+  uint64_t hellos_busy = 0;           ///< another peer's HELLO during a live run (FAULT 5)
+  uint64_t unauthenticated = 0;       ///< with a key: datagrams without a valid tag (dropped)
   uint64_t bad_sensor_episodes = 0;
   uint64_t planner_failure_episodes = 0;  ///< from a failed plan to the next good one
-  std::array<uint64_t, 5> faults_received_by_code{};  ///< [1..4]; [0] other codes
-  std::array<uint64_t, 5> faults_sent_by_code{};      ///< [1] FAULT 1, [2] FAULT 2, [4] FAULT 4
+  std::array<uint64_t, 7> faults_received_by_code{};  ///< [1..6]; [0] other codes
+  std::array<uint64_t, 7> faults_sent_by_code{};      ///< [1] FAULT 1, [2] 2, [4] 4, [5] busy, [6] shutdown
   uint64_t faults_suppressed = 0;      ///< held back by the rate limits (every kind)
   nlohmann::json drops = nlohmann::json::object();  ///< the session's drop counters by reason
   double reply_us_p50 = 0, reply_us_p99 = 0, reply_us_max = 0;
@@ -56,7 +66,8 @@ struct UdpLoopSummary {
 };
 
 /// Runs until the duration elapses (counted from the first HELLO) or stop is
-/// set. On exit the last peer gets one more COMMAND with every valve safe.
+/// set. On exit the run's peer gets one more COMMAND with every valve safe,
+/// then FAULT 6 (shutdown).
 UdpLoopSummary RunUdpController(Controller& controller, const UdpLoopOptions& options);
 
 }  // namespace pneuma

@@ -277,3 +277,101 @@ TEST(MpcUdp, ControllerSurvivesJunkAndADriverRestart) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// FAULT 6, both ends: `pneuma mpc --duration` ends, sends its last all-safe
+// COMMAND and FAULT 6, and a lockstep rig (no limit of its own) ends on it.
+TEST(MpcUdp, ALockstepRigEndsWhenTheControllersDurationEnds) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(4));
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--sync", "--duration", "1",
+                           "--summary", dir + "/mpc.json"},
+                          dir + "/mpc.err");
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err")) << "pneuma mpc did not bind its socket";
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--lockstep",
+                           "--summary", dir + "/rig.json"},
+                          dir + "/rig.err");
+  EXPECT_EQ(Wait(mpc), 0);
+  EXPECT_EQ(Wait(rig), 0) << ReadText(dir + "/rig.err");
+  const auto r = ReadJson(dir + "/rig.json"), m = ReadJson(dir + "/mpc.json");
+  ASSERT_TRUE(r.is_object() && m.is_object());
+  EXPECT_TRUE(r["shutdown_received"].get<bool>());
+  EXPECT_EQ(r["controller_faults_by_code"]["6"].get<uint64_t>(), 1u);
+  EXPECT_EQ(m["faults"]["sent"]["6"].get<uint64_t>(), 1u);
+  EXPECT_GE(r["ticks"].get<uint64_t>(), 200u);  // 1 s of plant time at 200 Hz
+  std::filesystem::remove_all(dir);
+}
+
+// Reconnect: the controller is stopped (SIGTERM: FAULT 6) and a new one is
+// started on the same port; the real-time rig re-sends HELLO by itself and
+// the new controller serves the rest of the run.
+TEST(MpcUdp, TheRigReconnectsToAControllerRestartedOnTheSamePort) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(5));
+  const pid_t mpc1 = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--controller", "pidf",
+                            "--summary", dir + "/mpc1.json"},
+                           dir + "/mpc1.err");
+  ASSERT_TRUE(Listening(mpc1, dir + "/mpc1.err"));
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--duration",
+                           std::to_string(4 * pneuma_test::kTimingScale), "--summary", dir + "/rig.json"},
+                          dir + "/rig.err");
+  usleep(1200000 * pneuma_test::kTimingScale);
+  kill(mpc1, SIGTERM);
+  EXPECT_EQ(Wait(mpc1), 0);
+  const pid_t mpc2 = Spawn({kPneuma, "mpc", "--listen", url, "--problem", "chamber-sine", "--controller", "pidf",
+                            "--summary", dir + "/mpc2.json"},
+                           dir + "/mpc2.err");
+  EXPECT_TRUE(Listening(mpc2, dir + "/mpc2.err"));
+  EXPECT_EQ(Wait(rig), 0);
+  kill(mpc2, SIGTERM);
+  EXPECT_EQ(Wait(mpc2), 0);
+  const auto r = ReadJson(dir + "/rig.json"), m1 = ReadJson(dir + "/mpc1.json"), m2 = ReadJson(dir + "/mpc2.json");
+  ASSERT_TRUE(r.is_object() && m1.is_object() && m2.is_object());
+  EXPECT_EQ(m1["faults"]["sent"]["6"].get<uint64_t>(), 1u) << "SIGTERM: FAULT 6 after the all-safe COMMAND";
+  EXPECT_GE(r["reconnects"].get<uint64_t>(), 1u) << ReadText(dir + "/rig.err");
+  EXPECT_GE(m2["hellos"].get<uint64_t>(), 1u);  // two when a loaded start queued a second retry
+  EXPECT_GT(m2["states_answered"].get<uint64_t>(), 100u) << "the new controller served the run";
+  std::filesystem::remove_all(dir);
+}
+
+// One tick (issue 12): a problem planned at dt 2.5 ms is refused for a rig
+// at 200 Hz, at its HELLO, with a reason naming both and the fix.
+TEST(MpcUdp, AProblemWhoseDtIsNotTheRigsTickIsRefusedAtHello) {
+  const std::string dir = TempDir();
+  const std::string url = "udp://127.0.0.1:" + std::to_string(Port(6));
+  std::ofstream(dir + "/fast.yaml") << "problem: chamber-sine\nhorizon: {dt: 0.0025}\n";
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", url, "--problem", dir + "/fast.yaml", "--summary",
+                           dir + "/mpc.json"},
+                          dir + "/mpc.err");
+  ASSERT_TRUE(Listening(mpc, dir + "/mpc.err"));
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", url, "--n-act", "1", "--mode", "chamber", "--rate", "200",
+                           "--duration", "1"},
+                          dir + "/rig.err");
+  EXPECT_EQ(Wait(rig), 2);
+  kill(mpc, SIGTERM);
+  EXPECT_EQ(Wait(mpc), 0);
+  const std::string err = ReadText(dir + "/rig.err");
+  EXPECT_NE(err.find("problem dt 0.0025 s but the run ticks at 200 Hz (0.005 s): set horizon.dt: 0.005 or run the "
+                     "rig at 400 Hz"),
+            std::string::npos)
+      << err;
+  const auto m = ReadJson(dir + "/mpc.json");
+  ASSERT_TRUE(m.is_object());
+  EXPECT_EQ(m["hellos"].get<uint64_t>(), 0u);
+  EXPECT_GE(m["hellos_wrong_rate"].get<uint64_t>(), 1u);
+  // --rate that contradicts the problem's dt is refused at start.
+  const pid_t bad = Spawn({kPneuma, "mpc", "--listen", url, "--problem", dir + "/fast.yaml", "--rate", "200"},
+                          dir + "/bad.err");
+  EXPECT_EQ(Wait(bad), 2);
+  EXPECT_NE(ReadText(dir + "/bad.err").find("horizon.dt 0.0025 s (400 Hz)"), std::string::npos)
+      << ReadText(dir + "/bad.err");
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace

@@ -106,8 +106,17 @@ TEST(MpcWire, NanSensorsDuplicatesAndReordering) {
   EXPECT_EQ(cmd.header.seq, 10u);
   stop = true;
   loop.join();
+  // Shutdown: the all-safe COMMAND for the newest STATE, then FAULT 6.
+  ASSERT_TRUE(receive(MessageType::kCommand, &cmd));
+  EXPECT_EQ(cmd.header.seq, 22u);
+  EXPECT_EQ(cmd.u[0], -1.0);
+  EXPECT_TRUE(cmd.header.flags & kCommandFlagSafeValue);
+  ASSERT_TRUE(receive(MessageType::kFault, &fault));
+  EXPECT_EQ(fault.code, kFaultShutdown);
   EXPECT_EQ(summary.states_answered, 25u);
-  EXPECT_EQ(summary.faults_sent, 1u);  // one FAULT 1 for the one bad-sensor episode
+  EXPECT_EQ(summary.faults_sent_by_code[1], 1u);  // one FAULT 1 for the one bad-sensor episode
+  EXPECT_EQ(summary.faults_sent_by_code[6], 1u);
+  EXPECT_EQ(summary.faults_sent, 2u);
   // (No latency assertion: with synchronous planning the reply waits for the plan.)
 }
 
