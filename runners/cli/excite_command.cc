@@ -10,6 +10,7 @@
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/loops/excite.h"
+#include "pneuma/hardware/protocol/udp.h"
 
 namespace pneuma::cli {
 
@@ -68,6 +69,8 @@ void AddExciteCommand(CLI::App& app) {
   cmd->add_option("--vent-ticks", r.vent_ticks, "Ticks of the vent command (-1 V) after the plan")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  cmd->add_option("--key-file", r.key_file,
+                  "Authenticate the link: a file (mode 600) of 32+ secret bytes or 64+ hex digits, the driver's too");
   cmd->add_flag("--quiet", r.quiet, "No progress lines on stderr");
   cmd->add_flag("--force", o->force, "Replace existing log files");
   cmd->callback([o] {
@@ -76,6 +79,9 @@ void AddExciteCommand(CLI::App& app) {
     o->run.plan.kind = sysid::ParseExcitationKind(o->plan);
     o->run.plan.steps.shuffle = !o->no_shuffle;
     sysid::ExciteController controller(o->run);
+    if (const std::string w = UnauthenticatedBindWarning("excite", controller.local_address(), !o->run.key_file.empty());
+        !w.empty())
+      std::cerr << w << "\n";
     const sysid::ExciteSummary s = controller.Run();
     for (const auto& f : s.files) std::cout << fmt::format("excite: wrote {} ({} rows)\n", f, s.rows);
   });

@@ -27,6 +27,12 @@
 // excited muscles swing their joints, and the logs carry the moving v, v_dot
 // (each actuator gets its own seed, so antagonists do not cancel). The
 // parametric fit then identifies c5, c6 and the thin-plate fit the dead volume.
+//
+// Link: excite is a controller like `pneuma mpc`: the run lease (another
+// driver's HELLO during the run gets FAULT 5), the plausibility drops and,
+// with key_file, authentication protect the experiment; at its end (and on
+// a failure) the driver gets the all-safe COMMAND and FAULT 6, which ends a
+// lockstep rig's run.
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -47,6 +53,7 @@ struct ExciteOptions {
   int vent_ticks = 20;       ///< ticks of u_safe after the plan
   double u_safe = -1.0;      ///< vent command [V]
   std::string out;           ///< CSV path; with n_act > 1, STEM_XX.EXT per actuator
+  std::string key_file;      ///< authenticate the link with this key (empty: no key)
   const std::atomic<bool>* stop = nullptr;  ///< optional external stop (tests, embedding)
   bool quiet = false;        ///< no progress lines on stderr
 };
@@ -64,6 +71,8 @@ struct ExciteSummary {
   std::uint64_t duplicates = 0;      ///< duplicate / older STATEs answered again
   std::uint64_t faults_received = 0;
   std::uint64_t dropped = 0;         ///< datagrams the session dropped
+  std::uint64_t unauthenticated = 0; ///< ... of which with a key: no valid tag
+  std::uint64_t hellos_busy = 0;     ///< another driver's HELLO during the live run (FAULT 5)
   std::uint64_t runs = 0;            ///< HELLOs accepted (a second one restarts the experiment)
   std::vector<std::string> files;    ///< the logs written
 };

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <thread>
 
 #include "pneuma/hardware/rig/rig_process.h"
@@ -176,6 +177,96 @@ TEST(SysidExcite, BadOptionsAreRejected) {
   EXPECT_ANY_THROW(ExciteController{o});
   EXPECT_EQ(ExciteOutputPaths("/a/b/log.csv", 1), (std::vector<std::string>{"/a/b/log.csv"}));
   EXPECT_EQ(ExciteOutputPaths("/a/b/log.csv", 2), (std::vector<std::string>{"/a/b/log_00.csv", "/a/b/log_01.csv"}));
+}
+
+
+// FAULT 6: excite's end ends a lockstep rig that has no limit of its own
+// (before, it waited for the next COMMAND until SIGINT).
+TEST(SysidExcite, ALockstepRigWithoutALimitEndsWhenTheExperimentEnds) {
+  TempDir dir("sysid_excite_end");
+  ExciteOptions o = ShortSteps(dir.File("steps.csv"));
+  ExciteController controller(o);
+  RigSummary rs;
+  int rig_code = -1;
+  std::thread rig([&] { rig_code = RunRig(ChamberRig(controller.local_address(), 1, 0.0, nullptr, ""), &rs); });
+  ExciteSummary s;
+  EXPECT_NO_THROW(s = controller.Run());
+  rig.join();  // would hang without FAULT 6
+  EXPECT_EQ(rig_code, 0);
+  EXPECT_TRUE(rs.shutdown_received);
+  EXPECT_FALSE(rs.stopped_by_signal);
+  EXPECT_EQ(s.rows, s.plan_ticks);
+}
+
+// The run lease: a stranger's HELLO and forged STATEs during the experiment
+// get FAULT 5 / are dropped, and the log holds only the rig's readings. The
+// rig runs in real time here, so the 2 s plan is still running when the
+// stranger starts.
+TEST(SysidExcite, AStrangersHelloAndStatesDuringTheRunChangeNothing) {
+  TempDir dir("sysid_excite_hijack");
+  ExciteOptions o = ShortSteps(dir.File("steps.csv"));
+  o.plan.steps.hold_s = 0.4;  // 2 s of plan at 200 Hz
+  ExciteController controller(o);
+  std::atomic<bool> stop{false}, rig_done{false};
+  std::thread rig([&] {
+    RigOptions r = ChamberRig(controller.local_address(), 1, 60.0, &stop, "");
+    r.lockstep = false;
+    RunRig(r);
+    rig_done = true;
+  });
+  int busy = 0, commands = 0, hellos = 0;
+  std::thread stranger([&] {
+    UdpSocket sock(PeerAddress{kLoopbackIp, 0});
+    std::uint8_t buf[kMaxWireDatagramSize];
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    for (int i = 0; i < 300 && !rig_done; ++i) {
+      HelloMessage h;
+      h.header.n_act = 1;
+      h.rate_hz = 200;
+      StateMessage st;
+      st.header.n_act = 1;
+      st.header.seq = 1000 + static_cast<std::uint32_t>(i);
+      st.p_c = 6e5;
+      st.p_r = 1e5;
+      st.p[0] = 4.2e5;  // fake pressures
+      st.v[0] = 1e-5;
+      st.valid[0] = true;
+      sock.SendTo(buf, i % 3 == 0 ? EncodeHello(h, buf, sizeof buf) : EncodeState(st, buf, sizeof buf),
+                  controller.local_address());
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      for (UdpRecvResult r = sock.RecvFrom(buf, sizeof buf, 0); r.status == UdpStatus::kOk;
+           r = sock.RecvFrom(buf, sizeof buf, 0)) {
+        Header hd;
+        if (DecodeHeader(buf, r.size, &hd) != DecodeResult::kOk) continue;
+        FaultMessage f;
+        if (hd.type == MessageType::kFault && DecodeFault(buf, r.size, &f) == DecodeResult::kOk &&
+            f.code == kFaultBusy)
+          ++busy;
+        if (hd.type == MessageType::kCommand) ++commands;
+        if (hd.type == MessageType::kHello) ++hellos;
+      }
+    }
+  });
+  ExciteSummary s;
+  try {
+    s = controller.Run();
+  } catch (...) {
+    stop = true;
+    stranger.join();
+    rig.join();
+    throw;
+  }
+  stop = true;
+  stranger.join();
+  rig.join();
+  EXPECT_EQ(s.runs, 1u);
+  EXPECT_GE(s.hellos_busy, 10u);
+  EXPECT_GE(busy, 1);
+  EXPECT_EQ(commands, 0);
+  EXPECT_EQ(hellos, 0);
+  const SysidLog log = ReadLogCsv(s.files[0]);
+  EXPECT_GE(log.size(), s.plan_ticks * 9 / 10);
+  for (std::size_t k = 0; k < log.size(); ++k) ASSERT_NE(log.p[k], 4.2e5) << k;
 }
 
 }  // namespace
