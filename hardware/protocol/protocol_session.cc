@@ -466,8 +466,8 @@ bool DriverLink::OnFault(const FaultMessage& fault, std::int64_t now_ns) {
   }
 }
 
-void DriverLink::OnTick(bool served) {
-  if (served) {
+void DriverLink::OnTick(bool commanded) {
+  if (commanded) {
     unserved_ticks_ = 0;
     no_run_fault_ = false;
     in_episode_ = false;

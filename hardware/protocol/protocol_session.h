@@ -259,8 +259,10 @@ class DriverLink {
   bool OnHelloReply(std::uint32_t seq);
   /// A FAULT from the controller; returns true for FAULT 6 (shutdown).
   bool OnFault(const FaultMessage& fault, std::int64_t now_ns);
-  /// The driver closed a tick; served: it had a valid COMMAND.
-  void OnTick(bool served);
+  /// The driver closed a tick; commanded: a valid COMMAND of the run
+  /// arrived in it, in time or late (a late one still shows the controller
+  /// holds the run, so a slow link does not restart it).
+  void OnTick(bool commanded);
 
   bool connected() const { return connected_; }
   /// In a run and re-sending HELLO (FAULT 4 "STATE before HELLO" since the

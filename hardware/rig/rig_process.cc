@@ -120,6 +120,7 @@ class RigRun {
   bool reopened_ = false;  // a reconnect HELLO was answered since the flag was cleared
   bool end_run_ = false;   // lockstep: FAULT 6 ends the run
   bool reconnect_told_ = false;
+  bool heard_command_ = false;  // a valid COMMAND (in time or late) arrived in this tick
   RateLimiter watchdog_faults_;
   PeerAddress controller_{};
   int n_ = 0;
@@ -320,6 +321,7 @@ bool RigRun::Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool 
     ++s_.wrong_n_act;
     return false;
   }
+  heard_command_ = true;  // the controller holds the run, even if this one is late
   if (command_.header.seq != seq) {
     ++s_.late_commands;  // answers an older STATE (or is bogus): not in time, not applied
     return false;
@@ -354,7 +356,8 @@ void RigRun::ApplyAndAdvance(const double* u, double command_offset_s) {
 // plant now with the held command, or the safe value once tripped.
 void RigRun::CloseTick(bool served, double command_offset_s) {
   if (!served) ++s_.missed_ticks;
-  link_->OnTick(served);
+  link_->OnTick(served || heard_command_);
+  heard_command_ = false;
   if (served) reconnect_told_ = false;
   MaybeReconnect();
   const WatchdogTick tick = watchdog_->OnTick();

@@ -18,7 +18,8 @@
 // datagrams are counted and ignored; controller FAULTs are logged on stderr.
 // Reconnect (spec "Run lease, reconnect and shutdown"): a FAULT 5 (busy)
 // while opening retries HELLO every 0.25 s until hello_timeout_s; in the
-// run, FAULT 4 "STATE before HELLO" or 20 ticks without a valid COMMAND make
+// run, FAULT 4 "STATE before HELLO" or 20 ticks without a valid COMMAND (late
+// ones count: they show the controller still holds the run) make
 // the rig re-send HELLO at most every 0.5 s (ticking on, in safe mode once
 // the watchdog fires) until a reply re-opens the run, so a controller
 // restarted on the same port picks it up. FAULT 6 (shutdown) ends a lockstep

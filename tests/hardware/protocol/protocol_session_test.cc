@@ -753,7 +753,7 @@ TEST(DriverLink, ReconnectsAfterTwentyUnservedTicksAndAValidCommandEndsIt) {
   EXPECT_TRUE(link.reconnecting());
   EXPECT_TRUE(link.HelloDue(kSecond));
   link.HelloSent(1, kSecond);
-  link.OnTick(true);  // the old controller answers again
+  link.OnTick(true);  // the old controller answers again (in time or late)
   EXPECT_FALSE(link.reconnecting());
   EXPECT_FALSE(link.HelloDue(3 * kSecond));
 }
