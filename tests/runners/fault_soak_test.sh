@@ -14,9 +14,15 @@
 #   0.2 T (+20 s ...)    the planner throws for 0.3 s, 6 s later returns NaN
 #                        for 1 s (longer than the 0.5 s horizon: the policy
 #                        runs out); repeated every 20 s inside the fault phase
+#   0.3 T (1.5 s)        a stranger bursts HELLOs and STATEs at the controller
+#                        (not through the relay): the run lease refuses the
+#                        HELLOs (FAULT 5), the STATEs are dropped; no takeover
 #   0.4 T                the rig is killed (SIGKILL) and a new one started
 #   0.7 T - 0.3 s        blackout: every datagram lost, the rig vents
 #   0.7 T ... T          no faults: tracking must recover
+# then, ~5 s: an authenticated run (--key-file on both ends, PIDF) while an
+# unauthenticated sender is ignored, and a controller restart on the same
+# port that the rig picks up by itself (reconnect).
 #
 # Asserted: the controller never crashes (clean exit on SIGTERM); every valid
 # STATE it received answered (relay's view) and <= 2 % later than the tick
@@ -28,7 +34,7 @@
 # usage: fault_soak_test.sh PNEUMA   (env SOAK_SECONDS=600 for a longer run)
 set -euo pipefail
 PNEUMA=${1:?usage: fault_soak_test.sh PNEUMA}
-T=${SOAK_SECONDS:-60}
+T=${SOAK_SECONDS:-55}  # + ~5 s for the authenticated run and the controller restart
 RECOVERY_BOUND_S=${RECOVERY_BOUND_S:-2}
 SEED=${SOAK_SEED:-7}
 DIR=$(mktemp -d /tmp/pneuma_soak_XXXXXX)
@@ -42,6 +48,7 @@ trap cleanup EXIT
 awk_t() { awk -v t="$T" "BEGIN { printf \"%.3f\", $1 }"; }
 FAULTS_UNTIL=$(awk_t "0.7 * t")
 KILL_AT=$(awk_t "0.4 * t")
+STRANGER_AT=$(awk_t "0.3 * t")
 RIG2_S=$(awk_t "0.6 * t")
 # Planner faults: from 0.2 T every 20 s a 0.3 s throw and, 2 s later, a 1 s
 # NaN (longer than the 0.5 s horizon), while inside the fault phase, and
@@ -85,7 +92,52 @@ RIG=(--controller "udp://127.0.0.1:$RELAY_PORT" --n-act 4 --mode chamber --rate 
 RIG1=$!
 PIDS+=("$RIG1")
 
-sleep "$KILL_AT"
+# A stranger during the live run: HELLOs and forged STATEs straight at the
+# controller. Both must change nothing (no HELLO reply, no COMMAND).
+stranger() {  # stranger PORT OUT [KEYED]: 1.5 s at ~300 datagrams/s, every 3rd a HELLO
+  /usr/bin/python3 - "$@" <<'PY'
+import json, socket, struct, sys, time, zlib
+port, out = int(sys.argv[1]), sys.argv[2]
+def seal(b):
+    b = bytearray(b)
+    struct.pack_into("<I", b, 28, zlib.crc32(bytes(b)) & 0xFFFFFFFF)
+    return bytes(b)
+def header(typ, seq, n_act, t_ns, payload_len):
+    return struct.pack("<IHHIHHQII", 0x314D4E50, 1, typ, seq, n_act, 0, t_ns, payload_len, 0)
+def hello(seq, n_act):
+    return seal(header(3, seq, n_act, 10**15 + seq, 8) + struct.pack("<d", 200.0))
+def state(seq, n_act):
+    payload = struct.pack("<dd", 620e3, 101325) + struct.pack("<dddB", 4.2e5, 5e-6, 0.0, 1) * n_act
+    return seal(header(1, seq, n_act, 10**15 + seq, len(payload)) + payload)
+n_act = int(sys.argv[3]) if len(sys.argv) > 3 else 4
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.bind(("127.0.0.1", 0))
+s.setblocking(False)
+got = {"sent_hello": 0, "sent_state": 0, "command": 0, "hello": 0, "fault5": 0, "other": 0}
+t_end = time.time() + 1.5  # 1.5 s of wall time, however fast the loop runs
+for i in range(450):
+    if time.time() > t_end: break
+    if i % 3 == 0:
+        s.sendto(hello(i, n_act), ("127.0.0.1", port)); got["sent_hello"] += 1
+    else:
+        s.sendto(state(50000 + i, n_act), ("127.0.0.1", port)); got["sent_state"] += 1
+    time.sleep(1 / 300)
+    try:
+        while True:
+            d = s.recv(4096)
+            typ = struct.unpack_from("<H", d, 6)[0] if len(d) >= 8 else 0
+            code = struct.unpack_from("<I", d, 32)[0] if typ == 4 and len(d) >= 36 else 0
+            k = "command" if typ == 2 else "hello" if typ == 3 else "fault5" if code == 5 else "other"
+            got[k] += 1
+    except BlockingIOError:
+        pass
+json.dump(got, open(out, "w"))
+PY
+}
+sleep "$STRANGER_AT"
+stranger "$MPC_PORT" "$DIR/stranger.json"
+echo "soak: stranger burst (HELLOs + STATEs) at $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s"
+sleep "$(awk -v a="$KILL_AT" -v b="$STRANGER_AT" 'BEGIN { d = a - b - 1.5; printf "%.3f", (d > 0 ? d : 0) }')"
 kill -0 "$MPC" || { echo "FAIL: the controller died"; cat "$DIR/mpc.err"; exit 1; }
 { kill -9 "$RIG1"; wait "$RIG1"; } 2>/dev/null || true
 echo "soak: rig killed (SIGKILL) at $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s, restarting"
@@ -107,12 +159,46 @@ wait "$MPC" || rc=$?
 [[ $rc == 0 ]] || { echo "FAIL: the controller exited $rc on SIGTERM"; cat "$DIR/mpc.err"; exit 1; }
 echo "soak: $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s wall, T = $T s"
 
+# Authenticated run + controller restart (5 s, PIDF: cheap). The rig and
+# both controllers share a key file; an unauthenticated stranger (the same
+# bursts, no tag) is ignored; the first controller stops (SIGTERM: all-safe
+# COMMAND, FAULT 6) and a second starts on the same port: the real-time rig
+# reconnects by itself.
+AUTH_PORT=$((BASE + 2))
+head -c 32 /dev/urandom | od -An -tx1 | tr -d ' \n' > "$DIR/link.key"
+chmod 600 "$DIR/link.key"
+KEYED=(--listen "udp://127.0.0.1:$AUTH_PORT" --problem "$DIR/hand4.yaml" --controller pidf --key-file "$DIR/link.key")
+"$PNEUMA" mpc "${KEYED[@]}" --summary "$DIR/auth1.json" >/dev/null 2>"$DIR/auth1.err" &
+AUTH1=$!
+PIDS+=("$AUTH1")
+sleep 0.3
+"$PNEUMA" rig --controller "udp://127.0.0.1:$AUTH_PORT" --n-act 4 --mode chamber --rate 200 --duration 5 \
+  --key-file "$DIR/link.key" --summary "$DIR/auth_rig.json" 2>"$DIR/auth_rig.err" &
+AUTH_RIG=$!
+PIDS+=("$AUTH_RIG")
+sleep 0.2
+stranger "$AUTH_PORT" "$DIR/auth_stranger.json"
+kill -TERM "$AUTH1"
+wait "$AUTH1" || { echo "FAIL: the keyed controller exited non-zero"; cat "$DIR/auth1.err"; exit 1; }
+"$PNEUMA" mpc "${KEYED[@]}" --summary "$DIR/auth2.json" >/dev/null 2>"$DIR/auth2.err" &
+AUTH2=$!
+PIDS+=("$AUTH2")
+rc=0
+wait "$AUTH_RIG" || rc=$?
+[[ $rc == 0 ]] || { echo "FAIL: the keyed rig exited $rc"; cat "$DIR/auth_rig.err"; exit 1; }
+kill -TERM "$AUTH2"
+wait "$AUTH2" || { echo "FAIL: the restarted keyed controller exited non-zero"; cat "$DIR/auth2.err"; exit 1; }
+echo "soak: authenticated run with a controller restart done, $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s wall"
+
 /usr/bin/python3 - "$DIR" "$RECOVERY_BOUND_S" <<'PY'
 import json, math, sys
 d, recovery_bound = sys.argv[1], float(sys.argv[2])
 mpc = json.load(open(f"{d}/mpc.json"))
 relay = json.load(open(f"{d}/relay.json"))
 rig = json.load(open(f"{d}/rig2.json"))
+stranger = json.load(open(f"{d}/stranger.json"))
+auth1, auth2 = json.load(open(f"{d}/auth1.json")), json.load(open(f"{d}/auth2.json"))
+auth_rig, auth_stranger = json.load(open(f"{d}/auth_rig.json")), json.load(open(f"{d}/auth_stranger.json"))
 failures = []
 def check(ok, what):
     print(("  ok   " if ok else "  FAIL ") + what)
@@ -185,8 +271,17 @@ check(rig["watchdog_faults_sent"] + rig["watchdog_faults_suppressed"] == rig["wa
 check(malformed == corrupt_up + sensor["valid_byte"], f"corrupted datagrams: controller counted {malformed} = "
       f"relay corrupted {corrupt_up} + sealed bad valid bytes {sensor['valid_byte']}")
 check(0 < rig["decode_errors"] <= corrupt_down, "corrupted COMMANDs counted by the rig")
-check(relay["foreign_sent"] <= drops["other_peer"] <= relay["foreign_sent"] + relay["states_orphaned"],
-      "foreign STATEs dropped and counted as other peer")
+check(relay["foreign_sent"] + stranger["sent_state"] <= drops["other_peer"]
+      <= relay["foreign_sent"] + stranger["sent_state"] + relay["states_orphaned"],
+      "foreign and stranger STATEs dropped and counted as other peer")
+# The run lease: the stranger's burst changed nothing.
+print(f"stranger during the live run: sent {stranger['sent_hello']} HELLOs + {stranger['sent_state']} STATEs; got "
+      f"{stranger['command']} COMMANDs, {stranger['hello']} HELLO replies, {stranger['fault5']} FAULT 5; "
+      f"controller hellos_busy {mpc['hellos_busy']}")
+check(stranger["command"] == 0 and stranger["hello"] == 0, "no takeover: no COMMAND, no HELLO reply to the stranger")
+check(mpc["hellos_busy"] == stranger["sent_hello"] and stranger["fault5"] >= 1,
+      "every stranger HELLO refused as busy (FAULT 5, rate-limited)")
+check(mpc["faults"]["sent"]["5"] <= 3, "FAULT 5 at most once per second")
 check(mpc["states"]["duplicate"] > 0 and mpc["states"]["older"] > 0, "duplicate and older STATEs counted")
 check(mpc["hellos"] >= 2, "the restarted rig opened a new run with HELLO")
 bad_kinds = sum(v for k, v in sensor.items() if k not in ("out_of_range", "valid_byte"))
@@ -242,6 +337,19 @@ if len(rows) > 1000:
     check(recovered_at <= recovery_bound, f"tracking recovered within {recovery_bound} s ({recovered_at:.2f} s)")
     check(flagged == 0, f"no safe or past-horizon reply after the recovery ({flagged})")
     check(clean_rmse < 30.0, f"tracking after the recovery {clean_rmse:.2f} kPa RMSE < 30 kPa")
+# Authenticated run with a controller restart.
+print(f"authenticated run: stranger sent {auth_stranger['sent_hello'] + auth_stranger['sent_state']} untagged "
+      f"datagrams, got {sum(auth_stranger[k] for k in ('command', 'hello', 'fault5', 'other'))} replies; controller "
+      f"unauthenticated {auth1['unauthenticated']}; rig reconnects {auth_rig['reconnects']}, commands in time "
+      f"{auth_rig['commands_in_time']} of {auth_rig['ticks']} ticks; restarted controller answered "
+      f"{auth2['states_answered']}")
+check(auth1["unauthenticated"] + auth2["unauthenticated"] >= auth_stranger["sent_hello"] + auth_stranger["sent_state"]
+      and sum(auth_stranger[k] for k in ("command", "hello", "fault5", "other")) == 0,
+      "unauthenticated datagrams dropped, counted and never answered")
+check(auth1["hellos"] == 1 and auth1["faults"]["sent"]["6"] == 1, "the keyed run opened once; SIGTERM sent FAULT 6")
+check(auth_rig["reconnects"] >= 1 and auth2["hellos"] == 1 and auth2["states_answered"] > 100,
+      "the rig reconnected by itself to the restarted controller")
+check(auth_rig["unauthenticated"] == 0, "every controller datagram authentic")
 if failures:
     print(f"soak: {len(failures)} assertion(s) failed")
     sys.exit(1)

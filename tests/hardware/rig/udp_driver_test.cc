@@ -67,8 +67,10 @@ TEST(UdpDriver, ServesTheRigThroughTheDriverInterface) {
 namespace pneuma {
 namespace {
 
-// Serves every new STATE of `driver` until `done`, answering with u.
-int ServeUntil(UdpDriver& driver, const std::atomic<bool>& done, double u = 0.1) {
+// Serves every new STATE of `driver` until `done`, answering with u; sets
+// *opened once the first STATE of a run was answered.
+int ServeUntil(UdpDriver& driver, const std::atomic<bool>& done, double u = 0.1,
+               std::atomic<bool>* opened = nullptr) {
   StateSnapshot s;
   std::uint32_t last_seq = ~0u;
   bool any = false;
@@ -80,6 +82,7 @@ int ServeUntil(UdpDriver& driver, const std::atomic<bool>& done, double u = 0.1)
       last_seq = s.header.seq;
       driver.WriteCommands(cmd, 2);
       ++answered;
+      if (opened) *opened = true;
     } else {
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
@@ -168,16 +171,16 @@ TEST(UdpDriver, ASecondRigIsBusyUntilItsHelloTimeoutAndTheFirstIsServed) {
   second.hello_timeout_s = 1.0;
   RigSummary s1, s2;
   int rc1 = -1, rc2 = -1;
-  std::atomic<bool> done{false};
+  std::atomic<bool> done{false}, opened{false};
   std::thread rig1([&] {
     rc1 = RunRig(first, &s1);
     done = true;
   });
-  std::thread rig2([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::thread rig2([&] {  // once the first rig's run is open (before, its HELLO would win)
+    while (!opened && !done) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     rc2 = RunRig(second, &s2);
   });
-  ServeUntil(driver, done);
+  ServeUntil(driver, done, 0.1, &opened);
   rig1.join();
   rig2.join();
   EXPECT_EQ(rc1, kRigExitOk);
@@ -240,7 +243,7 @@ TEST(UdpDriver, AnAuthenticatedRunIgnoresAnUnauthenticatedStranger) {
   std::filesystem::remove(key);
   EXPECT_EQ(rc, kRigExitOk);
   EXPECT_GE(driver.session().counters().unauthenticated, 100u);
-  EXPECT_EQ(driver.session().runs(), 1u);
+  EXPECT_EQ(FormatUdpUrl(driver.session().peer()), summary.bound) << "the run is the rig's";
   EXPECT_GE(summary.commands_in_time, summary.ticks / 2);
   EXPECT_EQ(summary.unauthenticated, 0u);
 }

@@ -201,7 +201,7 @@ TEST(SysidExcite, ALockstepRigWithoutALimitEndsWhenTheExperimentEnds) {
 // The run lease: a stranger's HELLO and forged STATEs during the experiment
 // get FAULT 5 / are dropped, and the log holds only the rig's readings. The
 // rig runs in real time here, so the 2 s plan is still running when the
-// stranger starts.
+// stranger starts (once the rig's run is open).
 TEST(SysidExcite, AStrangersHelloAndStatesDuringTheRunChangeNothing) {
   TempDir dir("sysid_excite_hijack");
   ExciteOptions o = ShortSteps(dir.File("steps.csv"));
@@ -218,7 +218,17 @@ TEST(SysidExcite, AStrangersHelloAndStatesDuringTheRunChangeNothing) {
   std::thread stranger([&] {
     UdpSocket sock(PeerAddress{kLoopbackIp, 0});
     std::uint8_t buf[kMaxWireDatagramSize];
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    // Wait until the rig's run is open: a STATE from here is then dropped as
+    // "other than the run's peer" (a HELLO before the run would take it).
+    for (bool open = false; !open && !rig_done;) {
+      StateMessage probe;
+      probe.header.n_act = 1;
+      sock.SendTo(buf, EncodeState(probe, buf, sizeof buf), controller.local_address());
+      const UdpRecvResult r = sock.RecvFrom(buf, sizeof buf, 50000);
+      FaultMessage f;
+      open = r.status == UdpStatus::kOk && DecodeFault(buf, r.size, &f) == DecodeResult::kOk &&
+             f.Reason().find("other than the run's peer") != std::string_view::npos;
+    }
     for (int i = 0; i < 300 && !rig_done; ++i) {
       HelloMessage h;
       h.header.n_act = 1;
