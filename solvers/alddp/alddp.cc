@@ -31,12 +31,12 @@ void AlDdpSolver::DoSolve(const Problem& p, const Trajectory* warm_start, SolveR
     SolveResult& inner = r;  // the core appends its trace and iterations to r
     core_.Run(p, start, settings_, ddp_, budget, t0, &al_, inner);
     start = &r.traj;
+    const double violation = al_.MaxViolation(p, r.traj);
+    r.primal_infeasibility = violation;
     if (r.status == SolveStatus::kNonFinite || r.status == SolveStatus::kRegularizationLimit ||
         r.status == SolveStatus::kTimeLimit)
       break;
     const bool inner_converged = r.status == SolveStatus::kConverged;
-    const double violation = al_.MaxViolation(p, r.traj);
-    r.primal_infeasibility = violation;
     if (violation <= al_settings_.violation_tolerance && inner_converged) {
       r.status = SolveStatus::kConverged;
       r.message = "constraints within tolerance and inner problem converged";
@@ -47,10 +47,11 @@ void AlDdpSolver::DoSolve(const Problem& p, const Trajectory* warm_start, SolveR
       if (al_.rho() * al_settings_.rho_factor > al_settings_.rho_max) {
         if (violation <= al_settings_.acceptable_violation && inner_converged) {
           r.status = SolveStatus::kAcceptable;
-          r.message = "penalty limit reached with constraints within the acceptable violation";
+          r.message = "penalty limit reached with the constraint violation above violation_tolerance "
+                      "but within acceptable_violation";
         } else {
           r.status = SolveStatus::kInfeasible;
-          r.message = "penalty limit reached with constraints still violated";
+          r.message = "penalty limit reached with the constraint violation above acceptable_violation";
         }
         break;
       }

@@ -101,19 +101,23 @@ double AugmentedLagrangian::UpdateMultipliers(const Problem& p, const Trajectory
   return worst;
 }
 
-double AugmentedLagrangian::MaxViolation(const Problem& p, const Trajectory& traj) {
+double AugmentedLagrangian::NodeViolation(const Problem& p, int k, ConstVec x, ConstVec u) {
   double worst = 0;
-  for (int k = 0; k <= p.N; ++k) {
-    const bool terminal = k == p.N;
-    for (const auto& c : p.constraints) {
-      const int n = terminal ? c->n_terminal() : c->n_stage();
-      if (n == 0) continue;
-      auto g = g_.head(n);
-      if (terminal) c->Terminal(p.View(k), traj.xs[k], g);
-      else c->Stage(p.View(k), traj.xs[k], traj.us[k], g);
-      worst = std::max(worst, g.maxCoeff());
-    }
+  const bool terminal = k == p.N;
+  for (const auto& c : p.constraints) {
+    const int n = terminal ? c->n_terminal() : c->n_stage();
+    if (n == 0) continue;
+    auto g = g_.head(n);
+    if (terminal) c->Terminal(p.View(k), x, g);
+    else c->Stage(p.View(k), x, u, g);
+    worst = std::max(worst, g.maxCoeff());
   }
+  return worst;
+}
+
+double AugmentedLagrangian::MaxViolation(const Problem& p, const Trajectory& traj) {
+  double worst = NodeViolation(p, p.N, traj.xs[p.N], traj.us[0]);
+  for (int k = 0; k < p.N; ++k) worst = std::max(worst, NodeViolation(p, k, traj.xs[k], traj.us[k]));
   return worst;
 }
 

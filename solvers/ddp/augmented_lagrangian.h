@@ -25,6 +25,8 @@ class AugmentedLagrangian {
   void AddDerivatives(const Problem& p, int k, ConstVec x, ConstVec u, Vec lx, Vec lu, Mat lxx, Mat lux, Mat luu);
   /// lambda <- max(0, lambda + rho g) along the trajectory; returns the max violation.
   double UpdateMultipliers(const Problem& p, const Trajectory& traj);
+  /// Largest constraint value at node k (k == N: the terminal rows; u unused), at least 0.
+  double NodeViolation(const Problem& p, int k, ConstVec x, ConstVec u);
   /// Max constraint violation along the trajectory (path constraints only).
   double MaxViolation(const Problem& p, const Trajectory& traj);
 
