@@ -170,7 +170,7 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--controller", o->controller, "mpc (default) or pidf");
   cmd->add_option("--feedback", o->feedback, "Scale of the feedback gains, 0..1 (default 0.2)");
   cmd->add_option("--iterations", o->iterations, "Solver iterations per planner update (default 10)");
-  cmd->add_option("--tolerance", o->tolerance, "Relative cost tolerance of a planner update (default 1e-6)");
+  cmd->add_option("--tolerance", o->tolerance, "Relative cost tolerance of a planner update (default 1e-4)");
   cmd->add_option("--disturbance-gain", o->disturbance_gain,
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
   cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");

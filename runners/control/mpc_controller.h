@@ -21,10 +21,11 @@ namespace pneuma {
 struct MpcSettings {
   double feedback = 0.2;    ///< scale of the local feedback gains (the paper's ~20 %)
   int iterations = 10;      ///< solver iterations per planner update
-  /// Relative cost tolerance of a planner update. The solvers' offline
-  /// default (1e-9) over-solves a plan that the next tick replaces
+  /// Relative cost tolerance of a planner update (relative, as every DDP
+  /// stopping test, to the part of J the controls can change). The solvers'
+  /// offline default (1e-9) over-solves a plan that the next tick replaces
   /// (docs/lab-notes.md, "Figures behind design choices").
-  double tolerance = 1e-6;
+  double tolerance = 1e-4;
   double u_safe = -1.0;     ///< safe command (vent) [V]
   /// Offset-free tracking: gain of the per-actuator output-disturbance
   /// estimate b (p_plant = p_model + b) updated from the one-step prediction
