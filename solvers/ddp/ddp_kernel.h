@@ -521,7 +521,7 @@ const char* DdpKernel<NX, NU>::ConvergedAtRounding(const SolverSettings& s) cons
   // No step of the line search decreases J while the model predicts less than
   // the tolerance of J (at least kCostFloor): J is at its optimum up to rounding.
   if (-(dV1_ + dV2_) <= s.tolerance * std::max(ddp_detail::kCostFloor, std::abs(cost_)))
-    return "expected reduction below tolerance";
+    return "no decrease found, expected reduction at the rounding of J";
   return nullptr;
 }
 
