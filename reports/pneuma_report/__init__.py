@@ -3,12 +3,13 @@
 Modules, one job each:
   load          read and de-duplicate result lines (torn lines are skipped)
   values        small numeric helpers shared by the others
-  table         per-problem comparison rows, best J, winners (rule best-cost)
+  table         per-problem comparison rows (fine status, violation), best J, winners (rule best-cost)
+  closedloop    closed-loop runs: metrics table and tracking / command / timing figures
   plotting      matplotlib (Agg) setup, colours, file names
-  convergence   J - J_best against iteration and wall time
+  convergence   J - J_best and constraint violation against iteration and wall time
   trajectories  p / pdes (kPa) and u (V) against time
-  sweeps        heat maps over horizon.N x horizon.dt and Pareto plots
+  sweeps        figures along the grid's own axes, and Pareto plots
   markdown      report.md
-  html          index.html (self-contained: inline CSS, no JS)
+  html          index.html (self-contained: inline CSS, an inline table-sorting script)
   report        the pipeline: load -> summarize -> draw -> write
 """

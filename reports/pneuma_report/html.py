@@ -1,7 +1,9 @@
-"""index.html: one self-contained page (inline CSS, no JS, no external resources)."""
+"""index.html: one self-contained page (inline CSS and a small inline script that sorts
+tables by a clicked header; no external resources)."""
 from html import escape
 
-from .markdown import inputs_lines, winners_rows
+from . import closedloop
+from .markdown import closed_loop_best, inputs_lines, winners_rows
 from .table import HEADERS
 from .values import fmt_num
 
@@ -21,17 +23,38 @@ p.warn, li.warn { color: #a33; }
 figure { margin: 1.2em 0; }
 figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: .85em; color: #555; }
+table.sortable th { cursor: pointer; }
+table.sortable th:after { content: " \\2195"; color: #999; font-size: .8em; }
 """
 
-NUMERIC = {"J", "gap to best J (%)", "iterations", "ms / iteration", "total ms (median)", "total ms (min)", "repeats"}
+# Sorts a table.sortable by the clicked column: numbers numerically ("\u2014" last), else as text.
+SORT_JS = """
+document.querySelectorAll("table.sortable").forEach(function (t) {
+  t.querySelectorAll("th").forEach(function (th, col) {
+    th.addEventListener("click", function () {
+      var rows = Array.prototype.slice.call(t.querySelectorAll("tr")).slice(1);
+      var up = th.dataset.dir !== "up"; th.dataset.dir = up ? "up" : "down";
+      function key(r) { var s = r.children[col].textContent.trim(), n = parseFloat(s);
+                        return isNaN(n) ? (s === "\u2014" ? [2, 0] : [1, s]) : [0, n]; }
+      rows.sort(function (a, b) { var x = key(a), y = key(b);
+        if (x[0] !== y[0]) return x[0] - y[0];
+        return (x[1] < y[1] ? -1 : x[1] > y[1] ? 1 : 0) * (up ? 1 : -1); });
+      rows.forEach(function (r) { t.appendChild(r); });
+    });
+  });
+});
+"""
+
+NUMERIC = {"max violation", "J", "gap to best J (%)", "iterations", "ms / iteration", "total ms (median)", "total ms (min)", "repeats"}
 FAILED = {"error", "diverged", "infeasible"}
 
 
-def _table(headers, rows, row_classes=None):
-    out = ["<table>", "<tr>" + "".join(f"<th>{escape(h)}</th>" for h in headers) + "</tr>"]
+def _table(headers, rows, row_classes=None, sortable=False, numeric=None):
+    numeric = NUMERIC if numeric is None else numeric
+    out = ['<table class="sortable">' if sortable else "<table>", "<tr>" + "".join(f"<th>{escape(h)}</th>" for h in headers) + "</tr>"]
     for i, cells in enumerate(rows):
         cls = (row_classes or [""] * len(rows))[i]
-        tds = "".join(f'<td class="num">{escape(str(c))}</td>' if h in NUMERIC else f"<td>{escape(str(c))}</td>"
+        tds = "".join(f'<td class="num">{escape(str(c))}</td>' if h in numeric else f"<td>{escape(str(c))}</td>"
                       for h, c in zip(headers, cells))
         out.append(f'<tr class="{cls}">{tds}</tr>' if cls else f"<tr>{tds}</tr>")
     out.append("</table>")
@@ -51,11 +74,24 @@ def render(rep):
     out += [f'<li class="warn">warning: {escape(w)}</li>' for w in rep.loaded.warnings]
     out.append("</ul>")
     rule, source, rows = winners_rows(rep)
-    out += ["<h2>Winners</h2>", f"<p>Rule: <b>{escape(rule)}</b> ({escape(source)}).</p>",
-            _table(["problem", "winner", "J", "total ms (median)"], rows)]
-    if rep.summaries:
-        out.append("<p>Problems: " + ", ".join(
-            f'<a href="#p-{escape(ps.problem)}">{escape(ps.problem)}</a>' for ps in rep.summaries) + "</p>")
+    out.append("<h2>Winners</h2>")
+    if rows or rep.winner_file:
+        out += [f"<p>Rule: <b>{escape(rule)}</b> ({escape(source)}).</p>",
+                _table(["problem", "winner", "J", "total ms (median)"], rows)]
+    else:
+        out.append("<p>No open-loop solves; closed-loop runs are ranked by tracking error under Closed loop.</p>")
+    links = [f'<a href="#p-{escape(ps.problem)}">{escape(ps.problem)}</a>' for ps in rep.summaries]
+    links += [f'<a href="#cl-{escape(cp.problem)}">{escape(cp.problem)} (closed loop)</a>' for cp in rep.closed_loop]
+    if links:
+        out.append("<p>Sections: " + ", ".join(links) + "</p>")
+    for cp in rep.closed_loop:
+        hs = closedloop.headers(cp)
+        out += [f'<h2 id="cl-{escape(cp.problem)}">Closed loop {escape(cp.problem)}</h2>',
+                f"<p>{escape(closed_loop_best(cp))} Click a header to sort.</p>",
+                _table(hs, [closedloop.cells(r) for r in cp.rows],
+                       ["winner" if r is cp.best else ("failed" if r.outcome != "completed" else "") for r in cp.rows],
+                       sortable=True, numeric=set(hs[3:-1]))]
+        out += [_figure(f) for f in rep.closed_loop_figures.get(cp.problem, [])]
     for ps in rep.summaries:
         out += [f'<h2 id="p-{escape(ps.problem)}">Problem {escape(ps.problem)}</h2>',
                 f"<p>Best converged J: {escape(fmt_num(ps.best_cost))}; gap = (J &minus; J_best) / |J_best| &middot; "
@@ -68,5 +104,5 @@ def render(rep):
         out += [_figure(f) for f in rep.sweep_figures]
     if rep.skipped:
         out += ["<h2>Figures not drawn</h2>", "<ul>"] + [f"<li>{escape(s)}</li>" for s in rep.skipped] + ["</ul>"]
-    out += ["</body>", "</html>"]
+    out += [f"<script>{SORT_JS}</script>", "</body>", "</html>"]
     return "\n".join(out) + "\n"

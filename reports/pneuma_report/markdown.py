@@ -1,4 +1,5 @@
 """report.md: the same content as index.html, in Markdown."""
+from . import closedloop
 from .table import HEADERS, RULE_NAME, RULE_TEXT
 from .values import fmt_ms, fmt_num
 
@@ -18,8 +19,18 @@ def winners_rows(rep):
         if ps.winner:
             rows.append((ps.problem, ps.winner.label, fmt_num(ps.winner.cost), fmt_ms(ps.winner.total_ms_median)))
         else:
-            rows.append((ps.problem, "none (no converged solve)", "\u2014", "\u2014"))
-    return f"{RULE_NAME}: {RULE_TEXT}", "recomputed from the result lines", rows
+            rows.append((ps.problem, "none (no converged feasible solve)", "\u2014", "\u2014"))
+    return f"{RULE_NAME}: {RULE_TEXT}", "recomputed from the open-loop result lines", rows
+
+
+def closed_loop_best(cp):
+    """One sentence: the lowest-error run of a problem."""
+    if cp.best is None:
+        return "No run completed with a tracking error."
+    b = cp.best
+    return (f"Lowest tracking RMSE: {b.label} ({fmt_num(b.error, '.4g')} {cp.unit}, compute p50 "
+            f"{fmt_num(b.values.get('compute_ms_p50'), '.3g')} ms, {fmt_num(b.values.get('deadline_misses'), '.0f')} "
+            f"deadline misses). Sorted by RMSE; ratio = RMSE / lowest RMSE.")
 
 
 def inputs_lines(rep):
@@ -38,9 +49,19 @@ def render(rep):
         out.append(f"- warning: {w}")
     out += ["", "## Winners", ""]
     rule, source, rows = winners_rows(rep)
-    out += [f"Rule: {rule} ({source}).", ""]
-    out += [_row(["problem", "winner", "J", "total ms (median)"]), _row(["---"] * 4)]
-    out += [_row(r) for r in rows]
+    if rows or rep.winner_file:
+        out += [f"Rule: {rule} ({source}).", ""]
+        out += [_row(["problem", "winner", "J", "total ms (median)"]), _row(["---"] * 4)]
+        out += [_row(r) for r in rows]
+    else:
+        out += ["No open-loop solves; closed-loop runs are ranked by tracking error under Closed loop."]
+    for cp in rep.closed_loop:
+        out += ["", f"## Closed loop {cp.problem}", "", closed_loop_best(cp), ""]
+        hs = closedloop.headers(cp)
+        out += [_row(hs), _row(["---"] * len(hs))]
+        out += [_row(closedloop.cells(r)) for r in cp.rows]
+        for fig in rep.closed_loop_figures.get(cp.problem, []):
+            out += ["", f"![{fig.caption}]({fig.name})"]
     for ps in rep.summaries:
         out += ["", f"## Problem {ps.problem}", "",
                 f"Best converged J: {fmt_num(ps.best_cost)}; gap = (J \u2212 J_best) / |J_best| \u00b7 100.", ""]

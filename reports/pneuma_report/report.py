@@ -4,10 +4,10 @@ import os
 import sys
 from dataclasses import dataclass, field
 
-from . import convergence, html, markdown, sweeps, table, trajectories
+from . import closedloop, convergence, html, markdown, sweeps, table, trajectories
 from .load import LoadError, is_sweep, load_results
 from .plotting import colour_map
-from .sweeps import Figure
+from .plotting import Figure
 
 MANIFEST = ".pneuma_report_figures"
 
@@ -19,6 +19,8 @@ class Report:
     winner_file: object  # table.WinnerFile or None
     problem_figures: dict = field(default_factory=dict)  # problem -> [Figure]
     sweep_figures: list = field(default_factory=list)
+    closed_loop: list = field(default_factory=list)  # [closedloop.ClProblem]
+    closed_loop_figures: dict = field(default_factory=dict)  # problem -> [Figure]
     skipped: list = field(default_factory=list)
     n_sweep_lines: int = 0
     study: list = field(default_factory=list)  # [(label, value)]
@@ -57,20 +59,35 @@ def _remove_previous_figures(out_dir):
                 pass
 
 
-def build_report(paths, out_dir, stream=sys.stderr):
-    """Writes out_dir/report.md, out_dir/index.html and the figures; returns the index.html path."""
+def winner_candidates(paths, out_dir):
+    """Winner files: <stem>.winner.json beside each results file, then winner.json there and in out_dir."""
+    out = []
+    for p in paths:
+        stem = os.path.splitext(os.path.abspath(p))[0]
+        out.append(stem + ".winner.json")
+    out.append(os.path.join(os.path.dirname(os.path.abspath(paths[0])), "winner.json"))
+    out.append(os.path.join(out_dir, "winner.json"))
+    return out
+
+
+def build_report(paths, out_dir, stream=sys.stderr, pareto=None):
+    """Writes out_dir/report.md, out_dir/index.html and the figures; returns the index.html path.
+
+    Raises sweeps.ParetoError before writing anything when `pareto` ('X,Y') names an unknown metric."""
     loaded = load_results(paths, stream)
     if not loaded.records:
         raise LoadError("no result line could be read from " + ", ".join(paths))
+    sweep_lines = [r for r in loaded.records if is_sweep(r)]
+    if pareto:
+        sweeps.check_pareto(pareto, sweep_lines)
     os.makedirs(out_dir, exist_ok=True)
     _remove_previous_figures(out_dir)
 
-    compare = [r for r in loaded.records if not is_sweep(r)]
-    sweep_lines = [r for r in loaded.records if is_sweep(r)]
+    # A closed-loop line is a run (no J, no convergence): its own section, never a solve row.
+    compare = [r for r in loaded.records if not is_sweep(r) and not closedloop.is_closed_loop(r)]
+    closed = [r for r in loaded.records if closedloop.is_closed_loop(r)]
     summaries = table.summarize(compare)
-    candidates = [os.path.join(os.path.dirname(os.path.abspath(paths[0])), "winner.json"),
-                  os.path.join(out_dir, "winner.json")]
-    winner_file = table.load_winner_file(candidates, stream)
+    winner_file = table.load_winner_file(winner_candidates(paths, out_dir), stream)
     if winner_file:
         names = {}
         for problem, text, _cost, _ms in winner_file.winners:
@@ -84,7 +101,9 @@ def build_report(paths, out_dir, stream=sys.stderr):
                     row.note = "winner"
 
     rep = Report(loaded, summaries, winner_file, n_sweep_lines=len(sweep_lines), study=_study_info(loaded.records))
-    colours = colour_map([row.label for ps in summaries for row in ps.rows] + [r["solver"] for r in sweep_lines])
+    rep.closed_loop = closedloop.summarize(closed)
+    colours = colour_map([row.label for ps in summaries for row in ps.rows] + [r["solver"] for r in sweep_lines] +
+                         [row.label for cp in rep.closed_loop for row in cp.rows])
     for ps in summaries:
         figs = rep.problem_figures.setdefault(ps.problem, [])
         name, why = convergence.plot_convergence(ps, colours, out_dir)
@@ -97,10 +116,15 @@ def build_report(paths, out_dir, stream=sys.stderr):
             figs.append(Figure(name, f"{ps.problem}: pressure p and reference p_des (kPa), command u (V)."))
         else:
             rep.skipped.append(f"trajectories for {ps.problem}: {why}")
-    rep.sweep_figures, skipped = sweeps.plot_sweeps(sweep_lines, colours, out_dir)
+    for cp in rep.closed_loop:
+        figs, skipped = closedloop.plot_problem(cp, colours, out_dir)
+        rep.closed_loop_figures[cp.problem] = figs
+        rep.skipped += skipped
+    rep.sweep_figures, skipped = sweeps.plot_sweeps(sweep_lines, colours, out_dir, pareto)
     rep.skipped += skipped
 
     written = [f.name for figs in rep.problem_figures.values() for f in figs] + [f.name for f in rep.sweep_figures]
+    written += [f.name for figs in rep.closed_loop_figures.values() for f in figs]
     with open(os.path.join(out_dir, MANIFEST), "w", encoding="utf-8") as f:
         json.dump(written, f)
     with open(os.path.join(out_dir, "report.md"), "w", encoding="utf-8") as f:

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 from .values import finite, fmt_gap, fmt_ms, fmt_num, median, minimum, num
 
 RULE_NAME = "best-cost"
-RULE_TEXT = ("lowest J among converged solves; when costs agree within 1e-6 relative, "
-             "the faster median solve time wins")
+FEASIBILITY_TOL = 1e-6
+RULE_TEXT = ("lowest J among converged solves whose max constraint violation is at most "
+             f"{FEASIBILITY_TOL:g}; when costs agree within 1e-6 relative, the faster median solve time wins")
 TIE_RTOL = 1e-6
 
 
@@ -28,6 +29,8 @@ class Row:
     rep: dict
     status: str = ""
     status_text: str = ""
+    detail: str = ""  # the fine status (status_detail): acceptable is not converged
+    violation: float = math.nan
     cost: float = math.nan
     gap_pct: float = math.nan
     iterations: object = None
@@ -41,15 +44,21 @@ class Row:
     def converged(self):
         return self.status == "converged" and finite(self.cost)
 
+    @property
+    def feasible(self):
+        """Within the feasibility tolerance; a line without a violation figure counts as feasible."""
+        return not finite(self.violation) or self.violation <= FEASIBILITY_TOL
+
     def cells(self):
         """The table cells, in the order of HEADERS."""
         it = self.iterations if isinstance(self.iterations, int) and not isinstance(self.iterations, bool) else None
-        return [self.problem, self.label, self.status_text, fmt_num(self.cost), fmt_gap(self.gap_pct),
+        return [self.problem, self.label, self.status_text, fmt_num(self.violation, ".2g"), fmt_num(self.cost),
+                fmt_gap(self.gap_pct),
                 "\u2014" if it is None else str(it), fmt_ms(self.ms_per_iter), fmt_ms(self.total_ms_median),
                 fmt_ms(self.total_ms_min), str(len(self.lines)), self.note]
 
 
-HEADERS = ["problem", "solver", "status", "J", "gap to best J (%)", "iterations", "ms / iteration",
+HEADERS = ["problem", "solver", "status", "max violation", "J", "gap to best J (%)", "iterations", "ms / iteration",
            "total ms (median)", "total ms (min)", "repeats", "note"]
 
 
@@ -71,9 +80,11 @@ def _representative(lines):
 def _fill(row):
     rep = row.rep
     row.status = str(rep.get("status") or "unknown")
-    statuses = [str(r.get("status") or "unknown") for r in row.lines]
-    same = sum(1 for s in statuses if s == row.status)
-    row.status_text = row.status if same == len(statuses) else f"{row.status} ({same}/{len(statuses)})"
+    row.detail = str(rep.get("status_detail") or row.status)
+    row.violation = num(rep.get("max_constraint_violation"))
+    statuses = [str(r.get("status_detail") or r.get("status") or "unknown") for r in row.lines]
+    same = sum(1 for s in statuses if s == row.detail)
+    row.status_text = row.detail if same == len(statuses) else f"{row.detail} ({same}/{len(statuses)})"
     row.cost = num(rep.get("cost"))
     row.iterations = rep.get("iterations")
     times = [num(r.get("solve_time_s")) * 1e3 for r in row.lines]
@@ -83,7 +94,7 @@ def _fill(row):
     row.ms_per_iter = median(per_iter)
     row.total_ms_median = median(times)
     row.total_ms_min = minimum(times)
-    if row.status != "converged":
+    if row.detail != "converged":
         msg = str(rep.get("message") or rep.get("status_detail") or "")
         row.note = msg if len(msg) <= 90 else msg[:87] + "..."
 
@@ -109,7 +120,10 @@ def summarize(records):
             row = Row(problem, solver, label, entry, lines, _representative(lines))
             _fill(row)
             ps.rows.append(row)
-        conv = [r for r in ps.rows if r.converged]
+        conv = [r for r in ps.rows if r.converged and r.feasible]
+        for r in ps.rows:
+            if r.converged and not r.feasible:
+                r.note = f"excluded: violation {r.violation:.2g} > {FEASIBILITY_TOL:g}"
         if conv:
             ps.best_cost = min(r.cost for r in conv)
             ps.winner = pick_winner(conv)

@@ -1,7 +1,9 @@
 """Trajectories per problem: p and pdes (kPa) on top, u (V) as stairs below.
 
-Time of node k is t = k * dt (s). At most MAX_CHANNELS pressure / command
-channels are drawn; the title says so when there are more.
+The joint problem tracks an angle: when a line carries theta / theta_des
+(rad), they are drawn in a panel above the pressures. Time of node k is
+t = k * dt (s). At most MAX_CHANNELS pressure / command channels are drawn;
+the title says so when there are more.
 """
 import numpy as np
 from matplotlib.lines import Line2D
@@ -41,8 +43,15 @@ def plot_trajectories(summary, colours, out_dir):
     def time_axis(row, n):
         return np.arange(n) * num(row.rep.get("dt")) if seconds else np.arange(n, dtype=float)
 
-    fig, (ax_p, ax_u) = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
-                                     gridspec_kw={"height_ratios": [3, 2]})
+    angles = [(row, to_matrix(row.rep.get("theta")), to_matrix(row.rep.get("theta_des"))) for row, _, _ in drawn]
+    angles = [(row, A, D) for row, A, D in angles if A is not None and np.isfinite(A).any()]
+    if angles:
+        fig, (ax_a, ax_p, ax_u) = plt.subplots(3, 1, figsize=(10, 9.5), sharex=True,
+                                               gridspec_kw={"height_ratios": [3, 2, 2]})
+        _draw_angles(ax_a, angles, colours, time_axis, summary.problem)
+    else:
+        fig, (ax_p, ax_u) = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
+                                         gridspec_kw={"height_ratios": [3, 2]})
     n_p = max((P.shape[1] for _, P, _ in drawn if P is not None), default=0)
     n_u = max((U.shape[1] for _, _, U in drawn if U is not None), default=0)
     # Reference: from the first line that has a finite one (the same for every solver), drawn on top.
@@ -87,10 +96,29 @@ def plot_trajectories(summary, colours, out_dir):
     ax_u.set_xlabel("time t = k\u00b7dt (s)" if seconds else "node index k")
     p_note = f" \u2014 first {MAX_CHANNELS} of {n_p} pressure channels shown" if n_p > MAX_CHANNELS else ""
     u_note = f" \u2014 first {MAX_CHANNELS} of {n_u} command channels shown" if n_u > MAX_CHANNELS else ""
-    ref_note = "" if ref_drawn else " (no pressure reference)"
-    ax_p.set_title(f"{summary.problem}: pressure and reference{ref_note}{p_note}")
+    ref_note = "" if ref_drawn else (" (the joint tracks its angle, above)" if angles else " (no pressure reference)")
+    ax_p.set_title(f"{summary.problem}: pressure" + (" and reference" if ref_drawn else "") + f"{ref_note}{p_note}")
     ax_u.set_title(f"commands (held over each step){u_note}")
     if n_u == 0:
         ax_u.text(0.5, 0.5, "no commands recorded", ha="center", va="center", transform=ax_u.transAxes)
     fig.tight_layout()
     return save(fig, out_dir, f"trajectories_{safe_name(summary.problem)}.png"), None
+
+
+def _draw_angles(ax, angles, colours, time_axis, problem):
+    """The joint's angle per solver and its target (black), rad."""
+    for i, (row, A, _) in enumerate(angles):
+        t = time_axis(row, A.shape[0])
+        width = min(1.2 + 0.9 * (len(angles) - 1 - i), 4.0)
+        for c in range(min(A.shape[1], MAX_CHANNELS)):
+            ax.plot(t, A[:, c], color=colours.get(row.label), linewidth=width,
+                    linestyle=CHANNEL_STYLES[c % len(CHANNEL_STYLES)], label=row.label if c == 0 else None)
+    target = next((D for _, _, D in angles if D is not None and np.isfinite(D).any()), None)
+    if target is not None:
+        t = time_axis(angles[0][0], target.shape[0])
+        for c in range(min(target.shape[1], MAX_CHANNELS)):
+            ax.plot(t, target[:, c], color="black", linewidth=1.0, alpha=0.85, zorder=3,
+                    label="θ_des (target)" if c == 0 else None)
+    ax.set_ylabel("joint angle θ (rad)")
+    ax.set_title(f"{problem}: joint angle and its target")
+    ax.legend(loc="best")

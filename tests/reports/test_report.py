@@ -194,9 +194,11 @@ def synthetic_lines():
 
 
 SYNTHETIC_FIGURES = ["convergence_chamber-sine.png", "convergence_joint-1dof.png", "trajectories_chamber-sine.png",
-                     "trajectories_joint-1dof.png", "sweep_chamber-sine_boxddp_closed_loop.png",
-                     "sweep_chamber-sine_ilqg_closed_loop.png", "sweep_chamber-sine_boxddp_open_loop.png",
-                     "pareto_chamber-sine_closed_loop.png", "pareto_chamber-sine_open_loop.png"]
+                     "trajectories_joint-1dof.png", "sweep_chamber-sine_boxddp_closed_loop_simulated_rig.png",
+                     "sweep_chamber-sine_ilqg_closed_loop_simulated_rig.png",
+                     "sweep_chamber-sine_boxddp_open_loop_planning_model.png",
+                     "pareto_chamber-sine_closed_loop_simulated_rig.png",
+                     "pareto_chamber-sine_open_loop_planning_model.png"]
 
 
 def write_synthetic(tmp):
@@ -257,8 +259,8 @@ def expected_groups_and_winners(recs):
     """{problem: [solver...]} of comparison (non-grid) lines and the best-cost winner per problem."""
     groups = {}
     for r in recs:
-        if isinstance(r.get("grid"), dict):
-            continue
+        if isinstance(r.get("grid"), dict) or str(r.get("mode", "")).startswith("closed_loop") or "experiment" in r:
+            continue  # sweep lines and closed-loop runs are not solves
         groups.setdefault(str(r["problem"]), {}).setdefault((str(r["solver"]), r.get("entry_index")), []).append(r)
     solvers, winners = {}, {}
     for problem, entries in groups.items():
@@ -269,7 +271,8 @@ def expected_groups_and_winners(recs):
             times = sorted(x["solve_time_s"] for x in lines if _fin(x.get("solve_time_s")))
             med = (times[len(times) // 2] if len(times) % 2 else 0.5 * (times[len(times) // 2 - 1] +
                    times[len(times) // 2])) if times else math.inf
-            if rep.get("status") == "converged" and _fin(rep.get("cost")):
+            viol = rep.get("max_constraint_violation")
+            if rep.get("status") == "converged" and _fin(rep.get("cost")) and not (_fin(viol) and viol > 1e-6):
                 cands.append((rep["cost"], med, solver))
         if cands:
             best = min(c for c, _, _ in cands)
@@ -368,11 +371,11 @@ def add_output_checks(checks, name, result, out_dir, inputs, expected_figures=No
     def self_contained():
         low = html.lower()
         expect("<style" in low, "no inline <style>")
-        expect("<script" not in low, "contains <script>")
+        expect(not re.search(r"<script[^>]*\bsrc=", low), "loads a script from a file")
         expect("<link" not in low, "contains <link>")
         expect(not re.search(r'(src|href)="(https?:)?//', low), "references an external resource")
         expect(low.count("<table") >= 1, "no table in the HTML")
-    checks.check(f"{name}: HTML is self-contained (inline CSS, no JS, no external resources)", self_contained)
+    checks.check(f"{name}: HTML is self-contained (inline CSS and script, no external resources)", self_contained)
 
     if expected_figures is not None:
         def figures_present():
@@ -437,10 +440,10 @@ def synthetic_scenario(checks, tmp):
     def failed_line_row():
         with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
             md = f.read()
-        row = re.search(r"^\| joint-1dof \| alddp \| error \| \u2014 \|.*$", md, re.M)
-        expect(row, "the failed line's row (status error, J \u2014) is missing")
+        row = re.search(r"^\| joint-1dof \| alddp \| backend_failure \| \u2014 \| \u2014 \|.*$", md, re.M)
+        expect(row, "the failed line's row (status backend_failure, violation and J \u2014) is missing")
         expect("augmented Lagrangian" in row.group(0), "the failed line's reason is not shown")
-        row = re.search(r"^\| joint-1dof \| ilqg \| max_iterations \| 0\.01 \|.*$", md, re.M)
+        row = re.search(r"^\| joint-1dof \| ilqg \| max_iterations \| 0 \| 0\.01 \|.*$", md, re.M)
         expect(row, "the max_iterations row is missing")
     checks.check("synthetic: failed and non-converged lines are rows with their status", failed_line_row)
 
@@ -451,8 +454,8 @@ def synthetic_scenario(checks, tmp):
         expect("duplicates dropped (same key): 1" in md, "the duplicate count is not 1")
         row = re.search(r"^\| chamber-sine \| boxddp \| converged \|.*$", md, re.M).group(0)
         cells = [c.strip() for c in row.strip("|").split("|")]
-        expect(cells[9] == "3", f"boxddp repeats {cells[9]} != 3")
-        expect(cells[7] == "2.62" and cells[8] == "2.5", f"median/min total ms {cells[7]}/{cells[8]} != 2.62/2.5")
+        expect(cells[10] == "3", f"boxddp repeats {cells[10]} != 3")
+        expect(cells[8] == "2.62" and cells[9] == "2.5", f"median/min total ms {cells[8]}/{cells[9]} != 2.62/2.5")
     checks.check("synthetic: duplicate keys are dropped, medians over repeats", duplicates_dropped)
 
     # Edge case, reusing the same folder: 6 channels, no trace, a winner.json in DIR naming another winner.
@@ -494,6 +497,226 @@ def synthetic_scenario(checks, tmp):
     checks.check("errors: missing file and unreadable file exit non-zero with a message", errors)
 
 
+# ----------------------------------------------------------------- studies: closed loop, any grid axes
+
+def png_text(path):
+    """The PNG's tEXt chunks {keyword: text} (the report writes every figure label into Description)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    out, pos = {}, 8
+    while pos + 8 <= len(data):
+        length, ctype = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + length]
+        if ctype == b"tEXt" and b"\0" in body:
+            k, v = body.split(b"\0", 1)
+            out[k.decode("latin-1")] = v.decode("latin-1")
+        elif ctype == b"iTXt" and b"\0" in body:
+            k, rest = body.split(b"\0", 1)
+            # compression flag, method, language\0, translated keyword\0, text
+            rest = rest[2:]
+            rest = rest.split(b"\0", 2)[-1]
+            out[k.decode("latin-1")] = rest.decode("utf-8", errors="replace")
+        pos += 12 + length
+    return out
+
+
+def closed_loop_line(problem, solver, rmse, tv, p50, dt=0.005, ticks=400, lag=0.3, grid=None, experiment=None,
+                     joint=False, seed=0):
+    """A closed-loop line in the shape of runners/studies/result_io.cc's ClosedLoopToJson."""
+    rng = random.Random(seed)
+    t = [k * dt for k in range(ticks)]
+    ref = [350.0 + 150.0 * math.sin(2 * math.pi * 1.0 * tk) for tk in t]
+    p, u, prev = [], [], 101.3
+    for k in range(ticks):
+        prev += lag * (ref[k] - prev)
+        p.append(prev + rng.gauss(0, rmse * 0.3))
+        u.append(max(-5.0, min(5.0, 0.01 * (ref[k] - prev))))
+    rec = {"solver": solver, "problem": problem, "status": "converged", "mode": "closed_loop",
+           "plant": "simulated_rig", "dt": dt, "N": 40, "trace_every": 1, "t": t, "u": u,
+           "metrics": {"command_total_variation": tv, "valve_range_fraction": 0.3, "compute_ms_p50": p50,
+                       "compute_ms_p99": 2 * p50, "compute_ms_max": 3 * p50, "deadline_misses": 0,
+                       "safe_replies": 1, "ticks": ticks},
+           "compute_ms_histogram": {"edges_ms": [p50 * 10 ** (i / 10) for i in range(-3, 5)],
+                                    "counts": [5, 40, 200, 100, 40, 10, 5], "plans": 400}}
+    if joint:
+        rec["metrics"].update({"angle_rmse_rad": rmse, "angle_max_error_rad": 3 * rmse})
+        rec["theta"] = [0.5 * math.sin(tk) + rng.gauss(0, rmse) for tk in t]
+        rec["theta_des"] = [0.5 * math.sin(tk) for tk in t]
+        rec["p"], rec["pdes"] = [[x, x] for x in p], [[None, None] for _ in p]
+    else:
+        rec["metrics"].update({"rmse_kPa": rmse, "max_error_kPa": 3 * rmse})
+        rec["p"], rec["pdes"] = p, ref
+    if grid is not None:
+        rec["grid"] = grid
+        rec["key"] = f"{problem}/{solver}/{json.dumps(grid, sort_keys=True)}"
+    if experiment:
+        rec["experiment"] = experiment
+    return rec
+
+
+def studies_lines():
+    lines = []
+    # An experiment: MPC against PIDF (closed loop only on chamber-exp).
+    lines.append(closed_loop_line("chamber-exp", "boxddp", 3.2, 40.0, 0.4, experiment="mpc-vs-pidf", lag=0.5))
+    lines.append(closed_loop_line("chamber-exp", "pidf", 9.6, 25.0, 0.002, experiment="mpc-vs-pidf", lag=0.1,
+                                  seed=1))
+    # A closed-loop weight sweep over cost.alpha_u x cost.alpha_w (3 x 2), with a 0.02 kPa spread.
+    for i, au in enumerate((1e-4, 1e-3, 1e-2)):
+        for j, aw in enumerate((0.0, 0.1)):
+            lines.append(closed_loop_line("chamber-w", "boxddp", 5.00 + 0.004 * i + 0.002 * j, 60.0 / (1 + 10 * i),
+                                          0.3 + 0.01 * j, grid={"cost.alpha_u": au, "cost.alpha_w": aw},
+                                          seed=10 + 2 * i + j))
+    # One axis: horizon.N.
+    for n in (10, 20, 40, 80, 160):
+        lines.append(closed_loop_line("chamber-n", "ilqg", 30.0 / n + 1.0, 30.0, 0.01 * n, grid={"horizon.N": n},
+                                      seed=n))
+    # Three axes: horizon.N x horizon.dt x cost.alpha_u.
+    for n in (20, 40):
+        for dt in (0.005, 0.01):
+            for au in (1e-3, 1e-2):
+                lines.append(closed_loop_line("chamber-3", "boxddp", 2 + n * dt + 100 * au, 20, 0.02 * n,
+                                              grid={"horizon.N": n, "horizon.dt": dt, "cost.alpha_u": au},
+                                              seed=int(n * dt * 1000 + au * 1e4)))
+    # The joint in closed loop, and open loop with its angle.
+    lines.append(closed_loop_line("joint-cl", "boxddp", 0.02, 10, 0.5, joint=True, experiment="joint"))
+    N, dt = 60, 0.005
+    rng = random.Random(7)
+    u, p, _ = _joint_trajectories(N, dt, rng)
+    for solver, cost, status, detail, viol, iters in (("boxddp", 0.0105, "converged", "converged", 0.0, 12),
+                                                      ("alddp", 0.0101, "converged", "acceptable", 5.4e-6, 30)):
+        rec = _line("joint-ol", solver, status, cost, iters, 10.0, _trace(cost, 2.0, iters, 0.5, 0.6, rng), N, dt,
+                    6, 2, u, p, [[None, None]] * (N + 1), f"joint-ol/{solver}", 0, 0 if solver == "boxddp" else 1)
+        rec["status_detail"] = detail
+        rec["max_constraint_violation"] = viol
+        rec["theta"] = [0.3 * math.sin(4 * k * dt) for k in range(N + 1)]
+        rec["theta_des"] = [0.3 * math.sin(4 * k * dt) + 0.01 for k in range(N + 1)]
+        if solver == "alddp":
+            # AL-DDP's inner iterates: infeasible, J below the feasible optimum.
+            for k, it in enumerate(rec["trace"]):
+                it["max_violation"] = 5.4e-6 + 1e-2 * 0.7 ** k
+                it["cost"] = 0.0100 + 1e-4 * (1 - 0.9 ** k)
+        lines.append(rec)
+    return lines
+
+
+def figure_desc(out_dir, name):
+    path = os.path.join(out_dir, name)
+    expect(os.path.isfile(path), f"{name} missing")
+    why = png_problems(path)
+    expect(not why, f"{name}: {why}")
+    return png_text(path).get("Description", "")
+
+
+def studies_scenario(checks, tmp):
+    path = os.path.join(tmp, "studies.jsonl")
+    with open(path, "w") as f:
+        for rec in studies_lines():
+            f.write(json.dumps(rec) + "\n")
+    out = os.path.join(tmp, "studies_out")
+    result = run_report([path], out)
+    add_output_checks(checks, "studies", result, out, [path], None, {"joint-ol": "boxddp"})
+    if result.returncode != 0:
+        return
+    with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
+        md = f.read()
+    with open(os.path.join(out, "index.html"), encoding="utf-8") as f:
+        html = f.read()
+
+    def closed_loop_table():
+        sec = section(md, "Closed loop chamber-exp")
+        expect(sec, "no Closed loop section for chamber-exp")
+        head = next(l for l in sec.splitlines() if l.startswith("| problem"))
+        for col in ("RMSE (kPa)", "ratio to best", "command total variation (V)", "compute p99 (ms)",
+                    "deadline misses"):
+            expect(col in head, f"column {col} missing: {head}")
+        rows = [l for l in sec.splitlines() if l.startswith("| chamber-exp")]
+        expect(len(rows) == 2 and "boxddp" in rows[0] and "pidf" in rows[1], f"rows not sorted by RMSE: {rows}")
+        expect("| 3.000 |" in rows[1], f"PIDF ratio to best is not 9.6/3.2 = 3.000: {rows[1]}")
+        expect("converged" not in sec, "a closed-loop run is called converged")
+        expect('class="sortable"' in html, "the closed-loop table is not sortable")
+        expect("none (no converged" not in md, "closed-loop problems judged as solves in Winners")
+        for problem in ("chamber-exp", "chamber-w", "joint-cl"):
+            expect(f"convergence for {problem}" not in md, f"convergence 'not drawn' listed for {problem}")
+    checks.check("studies: closed-loop table per problem with units, ratio, sorted; no solve verdicts", closed_loop_table)
+
+    def closed_loop_figures():
+        d = figure_desc(out, "closed_loop_tracking_chamber-exp.png")
+        expect("tracking error p \u2212 p_des (kPa)" in d and "zoom" in d, f"tracking figure labels: {d[:300]}")
+        d = figure_desc(out, "closed_loop_commands_chamber-exp.png")
+        expect("command u (V)" in d, f"commands figure labels: {d[:300]}")
+        d = figure_desc(out, "closed_loop_timing_chamber-exp.png")
+        expect("policy compute time per plan (ms, log)" in d, f"timing figure labels: {d[:300]}")
+        d = figure_desc(out, "closed_loop_tracking_joint-cl.png")
+        expect("(rad)" in d, f"the joint's closed-loop error is not in rad: {d[:300]}")
+    checks.check("studies: closed-loop tracking, zoom, commands and timing figures, labelled", closed_loop_figures)
+
+    def two_axes():
+        d = figure_desc(out, "sweep_chamber-w_boxddp_closed_loop_simulated_rig.png")
+        for text in ("cost.alpha_u", "cost.alpha_w", "0.0001", "0.01", "0.1", "tracking RMSE (kPa)",
+                     "command total variation (V)"):
+            expect(text in d, f"heat maps not labelled with {text!r}: {d[:400]}")
+        expect("colour from 0" in d, "a 0.01 kPa RMSE spread is drawn on a full min-max colour scale")
+        expect("?" not in d.split("|")[0], "a '?' tick label")
+    checks.check("studies: two axes -> heat maps with key names, values and units", two_axes)
+
+    def one_axis():
+        d = figure_desc(out, "sweep_chamber-n_ilqg_closed_loop_simulated_rig.png")
+        expect("horizon.N" in d and "compute p50 (ms)" in d, f"line plots not labelled: {d[:300]}")
+    checks.check("studies: one axis -> line plots against the key", one_axis)
+
+    def three_axes():
+        d = figure_desc(out, "sweep_chamber-3_boxddp_closed_loop_simulated_rig_rmse_pairs.png")
+        for k in ("horizon.N", "horizon.dt", "cost.alpha_u", "best point"):
+            expect(k in d, f"pair panels not labelled with {k}: {d[:300]}")
+        d = figure_desc(out, "sweep_chamber-3_boxddp_closed_loop_simulated_rig_parallel.png")
+        expect("parallel coordinates" in d and "cost.alpha_u" in d, f"parallel coordinates: {d[:300]}")
+    checks.check("studies: three axes -> pair panels at the best point and parallel coordinates", three_axes)
+
+    def pareto_defaults():
+        d = figure_desc(out, "pareto_chamber-w_closed_loop_simulated_rig.png")
+        expect("command total variation (V)" in d, f"weight sweep Pareto is not error vs command effort: {d[:300]}")
+        d = figure_desc(out, "pareto_chamber-n_closed_loop_simulated_rig.png")
+        expect("compute p50 (ms)" in d, f"N sweep Pareto is not error vs compute: {d[:300]}")
+    checks.check("studies: Pareto defaults by the swept keys", pareto_defaults)
+
+    def pareto_flag():
+        o2 = os.path.join(tmp, "studies_pareto")
+        r = subprocess.run([PYTHON, MAKE_REPORT, path, "--out", o2, "--pareto", "compute_ms_p99,rmse_kPa"],
+                           capture_output=True, text=True, timeout=600)
+        expect(r.returncode == 0, r.stderr)
+        d = figure_desc(o2, "pareto_chamber-w_closed_loop_simulated_rig.png")
+        expect("compute p99 (ms)" in d and "tracking RMSE (kPa)" in d, f"--pareto axes not used: {d[:300]}")
+        r = subprocess.run([PYTHON, MAKE_REPORT, path, "--out", o2, "--pareto", "rmse_kPa,nonsense"],
+                           capture_output=True, text=True, timeout=600)
+        expect(r.returncode == 2 and "nonsense" in r.stderr and "known:" in r.stderr,
+               f"bad --pareto: exit {r.returncode}, {r.stderr!r}")
+    checks.check("studies: --pareto X,Y picks the axes; an unknown metric exits 2 naming it", pareto_flag)
+
+    def fine_status_and_violation():
+        sec = section(md, "Problem joint-ol")
+        row = re.search(r"^\| joint-ol \| alddp \| acceptable \| 5\.4e-06 \|.*$", sec, re.M)
+        expect(row, f"the acceptable row with its violation is missing:\n{sec}")
+        expect("excluded: violation" in row.group(0), "the infeasible acceptable solve is not marked excluded")
+    checks.check("studies: fine status (acceptable) and a violation column; infeasible solve excluded",
+                 fine_status_and_violation)
+
+    def convergence_honest():
+        d = figure_desc(out, "convergence_joint-ol.png")
+        expect("infeasible iterate" in d, "infeasible iterates are not marked")
+        expect("max constraint violation" in d, "no violation panel")
+        expect("wall time since solve start (ms, log)" in d, "wall time axis is not log")
+        expect("alddp (acceptable, 30 it." in d and "boxddp (converged, 12 it." in d,
+               f"legend iteration counts differ from the table: {d[:400]}")
+    checks.check("studies: convergence marks infeasible iterates, violation panel, log time, table's counts",
+                 convergence_honest)
+
+    def joint_angle():
+        d = figure_desc(out, "trajectories_joint-ol.png")
+        expect("joint angle \u03b8 (rad)" in d, f"the joint's angle is not drawn: {d[:300]}")
+        expect("no pressure reference" not in d, "still says (no pressure reference)")
+    checks.check("studies: the joint's angle and target drawn in rad", joint_angle)
+
+
 def real_scenario(checks, tmp, path):
     def exists():
         expect(os.path.isfile(path), f"real results file not found: {path}")
@@ -519,6 +742,7 @@ def main(argv):
             real_scenario(checks, tmp, os.path.abspath(args[0]))
         else:
             synthetic_scenario(checks, tmp)
+            studies_scenario(checks, tmp)
     finally:
         if keep:
             print(f"outputs kept in {tmp}")
