@@ -88,6 +88,8 @@ Problem BuildJoint(const ProblemConfig& c) {
   AddConstraints(c, {2, 3}, {0, 1}, {4, 5}, p);
   p.pressure_index = {2, 3};
   p.pressure_ref_index = {-1, -1};  // the joint tracks an angle
+  p.angle_index = {0};
+  p.angle_ref_index = {0};
   p.Resample();
   return p;
 }

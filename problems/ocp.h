@@ -49,6 +49,9 @@ struct Problem {
   /// each the reference channel holding its desired pressure (-1: none).
   std::vector<int> pressure_index;
   std::vector<int> pressure_ref_index;
+  /// For reports: state indices that are joint angles (rad), each with its reference channel.
+  std::vector<int> angle_index;
+  std::vector<int> angle_ref_index;
 
   /// Independent blocks this problem is the stack of (empty: not separable).
   /// Each block is a full problem over its own slice of x, u, exo and ref.

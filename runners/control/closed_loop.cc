@@ -61,6 +61,9 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
     trace->p_kPa.assign(n, {});
     trace->pdes_kPa.assign(n, {});
     trace->u.assign(n, {});
+    trace->theta_rad.assign(c.n_joints(), {});
+    trace->theta_des_rad.assign(c.n_joints(), {});
+    trace->compute_ms.clear();
   }
   for (int k = 0; k < ticks; ++k) {
     PlantSample s;
@@ -107,6 +110,10 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
       double th = 0, th_des = 0;
       c.Angle(j, s, th, th_des);
       if (s.t >= o.settle_s) angle.Add(th_des - th);
+      if (trace) {
+        trace->theta_rad[j].push_back(th);
+        trace->theta_des_rad[j].push_back(th_des);
+      }
     }
     if (trace) trace->t.push_back(s.t);
     u_prev = u;
@@ -121,6 +128,7 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
   m.compute_ms_p50 = Percentile(compute_ms, 0.5);
   m.compute_ms_p99 = Percentile(compute_ms, 0.99);
   m.compute_ms_max = compute_ms.empty() ? 0 : *std::max_element(compute_ms.begin(), compute_ms.end());
+  if (trace) trace->compute_ms = std::move(compute_ms);
   return m;
 }
 

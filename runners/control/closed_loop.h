@@ -35,9 +35,12 @@ struct ClosedLoopMetrics {
   std::string plant;
 };
 
+/// Per-tick record of a run (what the reports draw), filled when a trace is asked for.
 struct ClosedLoopTrace {
   std::vector<double> t;
   std::vector<std::vector<double>> p_kPa, pdes_kPa, u;  ///< [actuator][tick]
+  std::vector<std::vector<double>> theta_rad, theta_des_rad;  ///< [joint][tick] (the joint problem)
+  std::vector<double> compute_ms;  ///< every plan's compute time, in the order planned
 };
 
 ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOptions& o, ClosedLoopTrace* trace = nullptr);

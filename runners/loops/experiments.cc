@@ -34,37 +34,15 @@ RigConfig ChamberRig(int n_act, uint64_t seed) {
 
 nlohmann::json Line(const std::string& experiment, const std::string& problem, const std::string& controller,
                     const ClosedLoopMetrics& m, const ClosedLoopTrace& tr, double lead_ms) {
-  nlohmann::json j;
+  nlohmann::json j = ClosedLoopToJson(m, tr, /*joint=*/false, ClosedLoopOptions{}.settle_s);
   j["experiment"] = experiment;
   j["problem"] = problem;
   j["solver"] = controller;
   j["mode"] = "closed_loop";
-  j["plant"] = m.plant;
   j["status"] = "converged";
-  j["metrics"] = {{"rmse_kPa", m.rmse_kPa},
-                  {"max_error_kPa", m.max_error_kPa},
-                  {"command_total_variation", m.command_total_variation},
-                  {"compute_ms_p50", m.compute_ms_p50},
-                  {"compute_ms_p99", m.compute_ms_p99},
-                  {"compute_ms_max", m.compute_ms_max},
-                  {"deadline_misses", m.deadline_misses},
-                  {"anticipation_ms", lead_ms}};
+  j["metrics"]["anticipation_ms"] = lead_ms;
   j["dt"] = tr.t.size() > 1 ? tr.t[1] - tr.t[0] : 0.0;
   j["N"] = static_cast<int>(tr.t.size());
-  // Result-line layout: one value per tick, or one list of channels per tick.
-  auto per_tick = [](const std::vector<std::vector<double>>& ch) {
-    if (ch.size() == 1) return nlohmann::json(ch[0]);
-    nlohmann::json rows = nlohmann::json::array();
-    for (size_t k = 0; !ch.empty() && k < ch[0].size(); ++k) {
-      nlohmann::json row = nlohmann::json::array();
-      for (const auto& c : ch) row.push_back(c[k]);
-      rows.push_back(row);
-    }
-    return rows;
-  };
-  j["u"] = per_tick(tr.u);
-  j["p"] = per_tick(tr.p_kPa);
-  j["pdes"] = per_tick(tr.pdes_kPa);
   j["git_revision"] = GitRevision();
   j["machine"] = MachineInfo();
   j["date"] = UtcNow();

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -16,6 +17,48 @@ namespace {
 
 // JSON has no NaN/inf: write null so every reader loads the line.
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// Trace values to 6 significant digits: a kPa trace needs no more, and it
+// keeps a line a third of the size of full doubles.
+nlohmann::json Rounded(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  return std::stod(fmt::format("{:.6g}", v));
+}
+
+// One value per kept tick for one channel, a list of channels per tick for several.
+nlohmann::json PerTick(const std::vector<std::vector<double>>& ch, int every) {
+  nlohmann::json out = nlohmann::json::array();
+  const size_t n = ch.empty() ? 0 : ch[0].size();
+  for (size_t k = 0; k < n; k += static_cast<size_t>(every)) {
+    if (ch.size() == 1) {
+      out.push_back(Rounded(ch[0][k]));
+      continue;
+    }
+    nlohmann::json row = nlohmann::json::array();
+    for (const auto& c : ch) row.push_back(Rounded(c[k]));
+    out.push_back(row);
+  }
+  return out;
+}
+
+// Log-spaced bins, 10 per decade from 1 us to 10 s: the fast backends' tens of
+// microseconds and a slow plan's hundreds of milliseconds on one axis.
+nlohmann::json ComputeHistogram(const std::vector<double>& ms) {
+  constexpr int kPerDecade = 10, kLo = -3, kHi = 4;
+  std::vector<long> counts((kHi - kLo) * kPerDecade, 0);
+  for (double v : ms) {
+    const double d = std::log10(std::max(v, 1e-3)) - kLo;
+    counts[std::min<size_t>(counts.size() - 1, static_cast<size_t>(std::max(0.0, d * kPerDecade)))]++;
+  }
+  size_t first = 0, last = counts.size();
+  while (first < last && counts[first] == 0) ++first;
+  while (last > first && counts[last - 1] == 0) --last;
+  nlohmann::json edges = nlohmann::json::array(), c = nlohmann::json::array();
+  for (size_t i = first; i <= last && first < last; ++i)
+    edges.push_back(Rounded(std::pow(10.0, kLo + static_cast<double>(i) / kPerDecade)));
+  for (size_t i = first; i < last; ++i) c.push_back(counts[i]);
+  return {{"edges_ms", edges}, {"counts", c}, {"plans", ms.size()}};
+}
 
 }  // namespace
 
@@ -78,6 +121,59 @@ nlohmann::json ResultToJson(const Problem& p, const Solver& solver, const SolveR
   j["u"] = u;
   j["p"] = pk;
   j["pdes"] = pdes;
+  // The joint's tracked quantity: its angle and target [rad].
+  if (!p.angle_index.empty()) {
+    const int na = static_cast<int>(p.angle_index.size());
+    nlohmann::json th = nlohmann::json::array(), th_des = nlohmann::json::array();
+    for (int k = 0; k <= p.N && k < static_cast<int>(r.traj.xs.size()); ++k) {
+      auto angle = [&](int i) { return Num(r.traj.xs[k][p.angle_index[i]]); };
+      auto target = [&](int i) { return Num(p.ref[static_cast<size_t>(k) * p.n_ref() + p.angle_ref_index[i]]); };
+      th.push_back(na == 1 ? angle(0) : channel_list(na, angle));
+      th_des.push_back(na == 1 ? target(0) : channel_list(na, target));
+    }
+    j["theta"] = th;
+    j["theta_des"] = th_des;
+  }
+  return j;
+}
+
+int TraceEvery(size_t ticks, size_t channels) {
+  constexpr double kBytesPerValue = 10;  // "-123.456," and the list brackets
+  const double bytes = static_cast<double>(ticks) * static_cast<double>(channels) * kBytesPerValue;
+  return std::max(1, static_cast<int>(std::ceil(bytes / kTraceBudgetBytes)));
+}
+
+nlohmann::json ClosedLoopToJson(const ClosedLoopMetrics& m, const ClosedLoopTrace& tr, bool joint, double settle_s) {
+  nlohmann::json j;
+  j["plant"] = m.plant;
+  j["settle_s"] = settle_s;
+  j["metrics"] = {{"command_total_variation", m.command_total_variation},
+                  {"valve_range_fraction", m.valve_range_fraction},
+                  {"compute_ms_p50", m.compute_ms_p50},
+                  {"compute_ms_p99", m.compute_ms_p99},
+                  {"compute_ms_max", m.compute_ms_max},
+                  {"deadline_misses", m.deadline_misses},
+                  {"safe_replies", m.safe_replies},
+                  {"ticks", tr.t.size()}};
+  if (joint) {
+    j["metrics"]["angle_rmse_rad"] = m.angle_rmse_rad;
+    j["metrics"]["angle_max_error_rad"] = m.angle_max_error_rad;
+  } else {
+    j["metrics"]["rmse_kPa"] = m.rmse_kPa;
+    j["metrics"]["max_error_kPa"] = m.max_error_kPa;
+  }
+  const size_t channels = 1 + 2 * tr.p_kPa.size() + tr.u.size() + 2 * tr.theta_rad.size();
+  const int every = TraceEvery(tr.t.size(), channels);
+  j["trace_every"] = every;
+  j["t"] = PerTick({tr.t}, every);
+  j["p"] = PerTick(tr.p_kPa, every);
+  j["pdes"] = PerTick(tr.pdes_kPa, every);
+  j["u"] = PerTick(tr.u, every);
+  if (!tr.theta_rad.empty()) {
+    j["theta"] = PerTick(tr.theta_rad, every);
+    j["theta_des"] = PerTick(tr.theta_des_rad, every);
+  }
+  j["compute_ms_histogram"] = ComputeHistogram(tr.compute_ms);
   return j;
 }
 

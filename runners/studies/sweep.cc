@@ -92,27 +92,16 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   o.duration_s = spec.duration_s;
   o.settle_s = spec.settle_s;
   o.latency = LatencyModel::Parse(spec.latency);
-  const ClosedLoopMetrics m = RunClosedLoop(mpc, *plant, o);
-  const long ticks = std::lround(spec.duration_s / config.dt);
-  nlohmann::json j = {{"solver", solver_name}, {"problem", config.name}, {"status", "converged"}};
-  j["plant"] = m.plant;
+  ClosedLoopTrace trace;
+  const ClosedLoopMetrics m = RunClosedLoop(mpc, *plant, o, &trace);
+  nlohmann::json j = ClosedLoopToJson(m, trace, mpc.n_joints() > 0, o.settle_s);
+  j["solver"] = solver_name;
+  j["problem"] = config.name;
+  j["status"] = "converged";  // the run completed (the study runner counts other statuses as failed)
   j["solve_time_s"] = m.compute_ms_p50 * 1e-3;
-  j["metrics"] = {{"command_total_variation", m.command_total_variation},
-                  {"valve_range_fraction", m.valve_range_fraction},
-                  {"compute_ms_p50", m.compute_ms_p50},
-                  {"compute_ms_p99", m.compute_ms_p99},
-                  {"compute_ms_max", m.compute_ms_max},
-                  {"deadline_misses", m.deadline_misses},
-                  {"ticks", ticks},
-                  {"loop_rate_hz", 1.0 / config.dt}};
-  // What the problem tracks: pressures, or (the joint) an angle.
-  if (mpc.n_joints() > 0) {
-    j["metrics"]["angle_rmse_rad"] = m.angle_rmse_rad;
-    j["metrics"]["angle_max_error_rad"] = m.angle_max_error_rad;
-  } else {
-    j["metrics"]["rmse_kPa"] = m.rmse_kPa;
-    j["metrics"]["max_error_kPa"] = m.max_error_kPa;
-  }
+  j["metrics"]["loop_rate_hz"] = 1.0 / config.dt;
+  j["N"] = config.N;
+  j["dt"] = config.dt;
   return j;
 }
 

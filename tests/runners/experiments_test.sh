@@ -12,8 +12,13 @@ test "$(wc -l <"$dir/robustness.jsonl")" -eq 2
 grep -q "PIDF/MPC RMSE ratio" "$dir/table1.txt"
 grep -q "RMSE growth" "$dir/table2.txt"
 "$pneuma" report "$dir/mpc-vs-pidf.jsonl" "$dir/robustness.jsonl" --out "$dir/report" >/dev/null
-for f in trajectories_chamber-sine trajectories_chamber-random trajectories_chamber-jump trajectories_hand-2; do
-  test -s "$dir/report/$f.png"
-  grep -q "$f.png" "$dir/report/index.html"
+# Closed-loop runs: their own section and figures, never judged as solves.
+for p in chamber-sine chamber-random chamber-jump hand-2; do
+  for f in closed_loop_tracking_$p closed_loop_commands_$p closed_loop_timing_$p; do
+    test -s "$dir/report/$f.png"
+    grep -q "$f.png" "$dir/report/index.html"
+  done
+  grep -q "^## Closed loop $p" "$dir/report/report.md"
 done
-echo "experiments: 4 figures in the report"
+! grep -q "no converged solve" "$dir/report/report.md"
+echo "experiments: 12 closed-loop figures in the report"
