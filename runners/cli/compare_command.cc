@@ -23,7 +23,7 @@ struct CompareOptions {
   int repeat = 0;
   int jobs = 1;
   std::string out = "results.jsonl";
-  std::string report;
+  std::string report, pareto;
   std::string rule;
   std::string shard = "0/1";
   bool force = false;
@@ -89,7 +89,7 @@ void RunCompare(const CompareOptions& o) {
   const std::string winner_path = (dir / "winner.json").string();
   std::ofstream(winner_path) << WinnerJson(rows, rule).dump(2) << "\n";
   fmt::print("winner file: {}\n", winner_path);
-  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.pareto));
 }
 
 }  // namespace
@@ -105,6 +105,7 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--out", o->out, "Result lines (.jsonl), appended; finished entries are skipped on rerun");
   cmd->add_option("--report", o->report,
                  "Write the HTML/Markdown report into this directory (refused if it holds a report, unless --force)");
+  cmd->add_option("--pareto", o->pareto, "Pareto plot axes X,Y: metric names, e.g. rmse_kPa,command_total_variation (default: by the swept keys)");
   cmd->add_option("--rule", o->rule, "Winner rule: best-cost (default) or realtime:BUDGET_MS");
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
   cmd->add_flag("--force", o->force,

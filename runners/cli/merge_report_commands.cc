@@ -79,15 +79,17 @@ void AddReportCommand(CLI::App& app) {
   auto results = std::make_shared<std::vector<std::string>>();
   auto out = std::make_shared<std::string>();
   auto force = std::make_shared<bool>(false);
+  auto pareto = std::make_shared<std::string>();
   auto* cmd = app.add_subcommand("report", "Tables and figures (HTML + Markdown) from result files");
   cmd->add_option("results", *results, "Result files (.jsonl)")->required();
   cmd->add_option("--out", *out, "Output directory")->required();
   cmd->add_flag("--force", *force, "Replace a report already in the output directory");
-  cmd->callback([results, out, force] {
+  cmd->add_option("--pareto", *pareto, "Pareto plot axes X,Y: metric names, e.g. rmse_kPa,command_total_variation (default: by the swept keys)");
+  cmd->callback([results, out, force, pareto] {
     for (const auto& r : *results)
       if (!std::filesystem::exists(r)) throw std::invalid_argument(fmt::format("{}: no such file", r));
     GuardOutputDir(*out, ReportFileNames(), *force);
-    fmt::print("report: {}\n", MakeReport(*results, *out));
+    fmt::print("report: {}\n", MakeReport(*results, *out, *pareto));
   });
 }
 

@@ -17,7 +17,7 @@ namespace pneuma::cli {
 namespace {
 
 struct SweepOptions {
-  std::string study, out = "sweep.jsonl", shard = "0/1", latency, report, emit_slurm;
+  std::string study, out = "sweep.jsonl", shard = "0/1", latency, report, emit_slurm, pareto;
   int jobs = 1, shards = 3;
   bool force = false, quiet = false;
 };
@@ -55,7 +55,7 @@ void RunSweepCommand(const SweepOptions& o) {
   for (const auto& w : s.warnings) fmt::print(stderr, "sweep: warning: {}\n", w);
   fmt::print("sweep: {} entries in this shard, {} already in {}, {} run, {} not converged\n", s.total, s.already,
              o.out, s.ran, s.failed);
-  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.pareto));
 }
 
 }  // namespace
@@ -69,6 +69,7 @@ void AddSweepCommand(CLI::App& app) {
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
   cmd->add_option("--latency", o->latency, "Closed loop policy delay: measured, 0 or MS");
   cmd->add_option("--report", o->report, "Write the report into this directory");
+  cmd->add_option("--pareto", o->pareto, "Pareto plot axes X,Y: metric names, e.g. rmse_kPa,command_total_variation (default: by the swept keys)");
   cmd->add_option("--emit-slurm", o->emit_slurm, "Write a Slurm array job + merge job into DIR instead of running");
   cmd->add_option("--shards", o->shards, "Shards of the Slurm array (default 3)");
   cmd->add_flag("--force", o->force,

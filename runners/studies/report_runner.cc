@@ -29,13 +29,15 @@ std::string ScriptPath() {
 
 }  // namespace
 
-std::string MakeReport(const std::vector<std::string>& results, const std::string& out_dir) {
+std::string MakeReport(const std::vector<std::string>& results, const std::string& out_dir, const std::string& pareto) {
   const std::string script = ScriptPath();
   if (!std::filesystem::exists(script))
     throw std::runtime_error(fmt::format("report script not found at {} (set PNEUMA_REPORTS_DIR)", script));
   std::string cmd = "/usr/bin/python3 " + Quote(script);
   for (const auto& r : results) cmd += " " + Quote(r);
-  cmd += " --out " + Quote(out_dir) + " >/dev/null";
+  cmd += " --out " + Quote(out_dir);
+  if (!pareto.empty()) cmd += " --pareto " + Quote(pareto);
+  cmd += " >/dev/null";
   const int rc = std::system(cmd.c_str());
   if (rc != 0)
     throw std::runtime_error(fmt::format("report generation failed (exit {}): {}", WEXITSTATUS(rc), cmd));

@@ -7,6 +7,8 @@ namespace pneuma {
 
 /// Writes DIR/index.html, DIR/report.md and figures; returns the index.html
 /// path. Throws when the script fails (its stderr was passed through).
-std::string MakeReport(const std::vector<std::string>& results, const std::string& out_dir);
+/// `pareto`: the Pareto plot's axes "X,Y" (metric names; "" = the report's default).
+std::string MakeReport(const std::vector<std::string>& results, const std::string& out_dir,
+                       const std::string& pareto = "");
 
 }  // namespace pneuma
