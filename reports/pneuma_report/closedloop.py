@@ -225,7 +225,7 @@ def _zoom_window(series):
     width = max(8, len(t_ref) // 25)
     smooth = np.convolve(np.nan_to_num(spread), np.ones(width) / width, mode="same")
     k = int(np.argmax(smooth))
-    span = max((t_ref[-1] - t_ref[0]) * 0.08, 4 * (t_ref[1] - t_ref[0]) * width / 8)
+    span = max((t_ref[-1] - t_ref[0]) * 0.03, 6 * (t_ref[1] - t_ref[0]))
     return float(max(t_ref[0], t_ref[k] - span)), float(min(t_ref[-1], t_ref[k] + span))
 
 
@@ -263,15 +263,15 @@ def plot_problem(cp, colours, out_dir):
         for i, tr in enumerate(drawn):
             sel = (tr.t >= t0) & (tr.t <= t1)
             ax_z.plot(tr.t[sel], tr.y[sel, 0], color=colours.get(tr.row.label), linewidth=1.4,
-                      marker=MARKERS[i % len(MARKERS)], markersize=2.5, label=tr.row.label)
+                      marker=MARKERS[i % len(MARKERS)], markersize=3.5, label=tr.row.label)
         ref = drawn[0]
         sel = (ref.t >= t0) & (ref.t <= t1)
         ax_z.plot(ref.t[sel], ref.ref[sel, 0], color="black", linewidth=1.2, linestyle="--",
                   label=f"{ref.name}_des (reference)")
         ax_z.set_xlabel("time t (s)")
         ax_z.set_ylabel(f"{name} ({unit}), channel 0")
-        ax_z.set_title(f"zoom {t0:.3g}\u2013{t1:.3g} s: where the runs differ most")
-        ax_z.legend(loc="best", fontsize=7.5)
+        ax_z.set_title(f"zoom {t0:.3g}\u2013{t1:.3g} s: where the runs differ most (colours as above)")
+        ax_z.legend(handles=ax_z.get_lines()[-1:], loc="best", fontsize=7.5)
         figures.append(Figure(save(fig, out_dir, f"closed_loop_tracking_{pname}.png"),
                               f"{cp.problem}: closed-loop tracking error {name} \u2212 {name}_des ({unit}) over time"
                               f", and a zoom where the runs differ most{more}."))
@@ -322,12 +322,15 @@ def _timing(cp, colours):
         dt = num(r.rep.get("dt"))
         if finite(dt) and dt > 0:
             periods.add(dt * 1e3)
+    # Log counts: the few slow plans (the ones that miss deadlines) stay visible beside the bulk.
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=0.7)
     for p in sorted(periods):
         ax.axvline(p, color="#c62828", linestyle="--", linewidth=1)
-        ax.text(p, ax.get_ylim()[1] * 0.95, f" tick {p:g} ms", color="#c62828", fontsize=8, va="top")
+        ax.text(p, 0.75, f" tick {p:g} ms", color="#c62828", fontsize=8, va="bottom")
     ax.set_xscale("log")
     ax.set_xlabel("policy compute time per plan (ms, log)")
-    ax.set_ylabel("plans (count)")
+    ax.set_ylabel("plans (count, log)")
     ax.set_title(f"{cp.problem}: policy timing")
-    ax.legend(loc="best", fontsize=7.5)
+    ax.legend(loc="upper right", fontsize=7.5)
     return fig

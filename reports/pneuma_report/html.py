@@ -24,6 +24,8 @@ figure { margin: 1.2em 0; }
 figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: .85em; color: #555; }
 table.sortable th { cursor: pointer; }
+div.wide { overflow-x: auto; }
+div.wide table { font-size: .82em; }
 table.sortable th:after { content: " \\2195"; color: #999; font-size: .8em; }
 """
 
@@ -61,6 +63,14 @@ def _table(headers, rows, row_classes=None, sortable=False, numeric=None):
     return "\n".join(out)
 
 
+def _closed_loop_columns(cp):
+    """Headers and cells without the problem (the section names it) and without columns no run has."""
+    hs = closedloop.headers(cp)
+    cells = [closedloop.cells(r) for r in cp.rows]
+    keep = [i for i in range(1, len(hs)) if i in (1, len(hs) - 1) or any(c[i] != "\u2014" for c in cells)]
+    return [hs[i] for i in keep], [[c[i] for i in keep] for c in cells]
+
+
 def _figure(fig):
     return (f'<figure><img src="{escape(fig.name)}" alt="{escape(fig.caption)}">'
             f"<figcaption>{escape(fig.caption)}</figcaption></figure>")
@@ -68,13 +78,13 @@ def _figure(fig):
 
 def render(rep):
     out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-           "<title>Pneuma solver comparison</title>", f"<style>{CSS}</style>", "</head>", "<body>",
-           "<h1>Pneuma solver comparison</h1>", '<ul class="meta">']
+           "<title>Pneuma report</title>", f"<style>{CSS}</style>", "</head>", "<body>",
+           "<h1>Pneuma report: solver comparison and closed-loop runs</h1>", '<ul class="meta">']
     out += [f"<li>{escape(line)}</li>" for line in inputs_lines(rep)]
     out += [f'<li class="warn">warning: {escape(w)}</li>' for w in rep.loaded.warnings]
     out.append("</ul>")
     rule, source, rows = winners_rows(rep)
-    out.append("<h2>Winners</h2>")
+    out.append('<h2 id="winners">Winners</h2>')
     if rows or rep.winner_file:
         out += [f"<p>Rule: <b>{escape(rule)}</b> ({escape(source)}).</p>",
                 _table(["problem", "winner", "J", "total ms (median)"], rows)]
@@ -85,12 +95,13 @@ def render(rep):
     if links:
         out.append("<p>Sections: " + ", ".join(links) + "</p>")
     for cp in rep.closed_loop:
-        hs = closedloop.headers(cp)
+        hs, rows = _closed_loop_columns(cp)
         out += [f'<h2 id="cl-{escape(cp.problem)}">Closed loop {escape(cp.problem)}</h2>',
                 f"<p>{escape(closed_loop_best(cp))} Click a header to sort.</p>",
-                _table(hs, [closedloop.cells(r) for r in cp.rows],
-                       ["winner" if r is cp.best else ("failed" if r.outcome != "completed" else "") for r in cp.rows],
-                       sortable=True, numeric=set(hs[3:-1]))]
+                '<div class="wide">' + _table(
+                    hs, rows,
+                    ["winner" if r is cp.best else ("failed" if r.outcome != "completed" else "") for r in cp.rows],
+                    sortable=True, numeric=set(closedloop.headers(cp)[3:-1])) + "</div>"]
         out += [_figure(f) for f in rep.closed_loop_figures.get(cp.problem, [])]
     for ps in rep.summaries:
         out += [f'<h2 id="p-{escape(ps.problem)}">Problem {escape(ps.problem)}</h2>',
@@ -100,9 +111,10 @@ def render(rep):
         out.append(_table(HEADERS, [r.cells() for r in ps.rows], classes))
         out += [_figure(f) for f in rep.problem_figures.get(ps.problem, [])]
     if rep.sweep_figures:
-        out.append("<h2>Sweeps</h2>")
+        out.append('<h2 id="sweeps">Sweeps</h2>')
         out += [_figure(f) for f in rep.sweep_figures]
     if rep.skipped:
-        out += ["<h2>Figures not drawn</h2>", "<ul>"] + [f"<li>{escape(s)}</li>" for s in rep.skipped] + ["</ul>"]
+        out += ['<h2 id="not-drawn">Figures not drawn</h2>', "<ul>"]
+        out += [f"<li>{escape(s)}</li>" for s in rep.skipped] + ["</ul>"]
     out += [f"<script>{SORT_JS}</script>", "</body>", "</html>"]
     return "\n".join(out) + "\n"

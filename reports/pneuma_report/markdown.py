@@ -43,7 +43,7 @@ def inputs_lines(rep):
 
 
 def render(rep):
-    out = ["# Pneuma solver comparison", ""]
+    out = ["# Pneuma report: solver comparison and closed-loop runs", ""]
     out += [f"- {line}" for line in inputs_lines(rep)]
     for w in rep.loaded.warnings:
         out.append(f"- warning: {w}")

@@ -217,7 +217,7 @@ def heat(ax, fig, Z, xvals, yvals, xkey, ykey, m):
             if np.isfinite(z):
                 shade = norm(z)
                 colour = "white" if (np.ma.is_masked(shade) or shade < 0.55) else "black"
-                ax.text(j, i, fmt(z), ha="center", va="center", fontsize=8, color=colour)
+                ax.text(j, i, fmt(z), ha="center", va="center", fontsize=9, color=colour)
             else:
                 ax.text(j, i, "n/a", ha="center", va="center", fontsize=8, color="0.3")
     fig.colorbar(im, ax=ax, label=label_of(m))
@@ -292,9 +292,9 @@ def plot_group(group, out_dir):
     if len(varied) == 2:
         xkey, ykey = varied[1], varied[0]
         xvals, yvals = group.values[xkey], group.values[ykey]
-        cols = min(3, len(metrics))
+        cols = min(2, len(metrics))  # two per row: cells stay legible when the page scales the figure
         rows = math.ceil(len(metrics) / cols)
-        w = max(4.8, 1.1 * len(xvals) + 2.4)
+        w = max(5.2, 1.1 * len(xvals) + 2.6)
         fig, axs = plt.subplots(rows, cols, figsize=(w * cols, (0.5 * len(yvals) + 2.6) * rows),
                                 layout="constrained", squeeze=False)
         for ax, m in zip(axs.flat, metrics):
