@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Pneuma builds and tests with, when missing.
 # Run as root (CI and the project's machines are root); uses sudo otherwise.
+# `deps.sh --docs` adds what only the docs' screenshots need (headless
+# Chromium, large: kept out of the build and test path).
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config git
@@ -9,6 +11,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
   python3-matplotlib python3-numpy
 )
+if [ "${1:-}" = "--docs" ]; then
+  packages+=(chromium python3-pil fonts-dejavu-core)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
