@@ -230,7 +230,13 @@ def _zoom_window(series):
 
 
 def plot_problem(cp, colours, out_dir):
-    """Figures for one problem; returns ([Figure], [skipped reasons])."""
+    """Figures for one problem; returns ([Figure], [skipped reasons]).
+
+    Colours are per problem, in rank order (lowest error first): the runs drawn
+    together get the first, most distinct colours of the cycle."""
+    cycle = list(plt.get_cmap("tab10").colors)
+    ranked = [r for r in cp.rows if finite(r.error)] + [r for r in cp.rows if not finite(r.error)]
+    colours = {r.label: cycle[i % len(cycle)] for i, r in enumerate(ranked)}
     drawn = [tr for tr in (_traces(r) for r in cp.rows if finite(r.error)) if tr is not None][:MAX_DRAWN]
     figures, skipped = [], []
     n_rows = sum(1 for r in cp.rows if finite(r.error))
@@ -242,7 +248,7 @@ def plot_problem(cp, colours, out_dir):
         for i, tr in enumerate(drawn):
             colour = colours.get(tr.row.label)
             for c in range(min(tr.y.shape[1], 4)):
-                ax_e.plot(tr.t, tr.y[:, c] - tr.ref[:, c], color=colour, linewidth=1.1,
+                ax_e.plot(tr.t, tr.y[:, c] - tr.ref[:, c], color=colour, linewidth=1.0 + 0.5 * (len(drawn) - 1 - i),
                           linestyle=CHANNEL_STYLES[c % len(CHANNEL_STYLES)],
                           label=f"{tr.row.label} (RMSE {fmt_num(tr.row.error, '.4g')} {unit})" if c == 0 else None)
         ax_e.axhline(0, color="black", linewidth=0.8)
@@ -277,19 +283,26 @@ def plot_problem(cp, colours, out_dir):
                               f", and a zoom where the runs differ most{more}."))
         with_u = [tr for tr in drawn if tr.u is not None and np.isfinite(tr.u).any()]
         if with_u:
-            fig, ax = plt.subplots(figsize=(10.5, 4.2), layout="constrained")
-            for tr in with_u:
+            fig, (ax, ax_uz) = plt.subplots(2, 1, figsize=(10.5, 6.8), layout="constrained")
+            for i, tr in enumerate(with_u):
                 n = min(len(tr.t), tr.u.shape[0])
+                width = 1.0 + 0.7 * (len(with_u) - 1 - i)  # near-equal commands: earlier runs wider, not hidden
+                sel = (tr.t[:n] >= t0) & (tr.t[:n] <= t1)
                 for c in range(min(tr.u.shape[1], 4)):
-                    ax.step(tr.t[:n], tr.u[:n, c], where="post", color=colours.get(tr.row.label), linewidth=1.0,
-                            linestyle=CHANNEL_STYLES[c % len(CHANNEL_STYLES)],
-                            label=tr.row.label if c == 0 else None)
+                    style = dict(where="post", color=colours.get(tr.row.label),
+                                 linestyle=CHANNEL_STYLES[c % len(CHANNEL_STYLES)])
+                    ax.step(tr.t[:n], tr.u[:n, c], linewidth=width, label=tr.row.label if c == 0 else None, **style)
+                    ax_uz.step(tr.t[:n][sel], tr.u[:n, c][sel], linewidth=1.4, marker=MARKERS[i % len(MARKERS)],
+                               markersize=3, **style)
             ax.set_xlabel("time t (s)")
             ax.set_ylabel("command u (V)")
             ax.set_title(f"{cp.problem}: commands (held over each tick){more}")
             ax.legend(loc="best", fontsize=7.5)
+            ax_uz.set_xlabel("time t (s)")
+            ax_uz.set_ylabel("command u (V)")
+            ax_uz.set_title(f"zoom {t0:.3g}\u2013{t1:.3g} s, as the tracking zoom (colours as above)")
             figures.append(Figure(save(fig, out_dir, f"closed_loop_commands_{pname}.png"),
-                                  f"{cp.problem}: closed-loop commands u (V){more}."))
+                                  f"{cp.problem}: closed-loop commands u (V){more}, and the same zoom."))
         else:
             skipped.append(f"closed-loop commands for {cp.problem}: no u in the lines")
     else:
