@@ -38,7 +38,7 @@ bottom = int(used[-1]) + 20 if used.size else im.height
 def write(name, y0, y1):
     crop = im.crop((0, max(0, y0), im.width, min(y1, bottom)))
     path = os.path.join(out, name)
-    crop.quantize(colors=96, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+    crop.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
     print(f"{path}: {crop.width}x{crop.height}, {os.path.getsize(path) // 1024} KB")
 
 
