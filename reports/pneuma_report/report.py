@@ -108,12 +108,14 @@ def build_report(paths, out_dir, stream=sys.stderr, pareto=None):
         figs = rep.problem_figures.setdefault(ps.problem, [])
         name, why = convergence.plot_convergence(ps, colours, out_dir)
         if name:
-            figs.append(Figure(name, f"{ps.problem}: J \u2212 J_best against iteration and wall time (log scale)."))
+            figs.append(Figure(name, f"{ps.problem}: J \u2212 J_best and the max constraint violation against "
+                                     "iteration and wall time (log scales); infeasible iterates marked x."))
         else:
             rep.skipped.append(f"convergence for {ps.problem}: {why}")
         name, why = trajectories.plot_trajectories(ps, colours, out_dir)
         if name:
-            figs.append(Figure(name, f"{ps.problem}: pressure p and reference p_des (kPa), command u (V)."))
+            figs.append(Figure(name, f"{ps.problem}: pressure p and reference p_des (kPa), command u (V); "
+                                     "a joint's angle and target (rad) on top."))
         else:
             rep.skipped.append(f"trajectories for {ps.problem}: {why}")
     for cp in rep.closed_loop:
