@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "pneuma/problems/registry.h"
@@ -11,6 +12,7 @@
 #include "pneuma/runners/studies/compare.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/studies/report_runner.h"
+#include "pneuma/runners/studies/result_io.h"
 #include "pneuma/runners/studies/result_reader.h"
 #include "pneuma/solvers/registry.h"
 
@@ -62,15 +64,14 @@ void RunCompare(const CompareOptions& o) {
   run.jobs = o.jobs;
   run.progress = !o.quiet;
   ParseShard(o.shard, run.shard_index, run.shard_count);
-  // --out resumes (its documented meaning); the report directory is refused
-  // up front, before the study runs, unless --force.
-  GuardOutputDir(o.report, ReportFileNames(), o.force);
+  // --out resumes (its documented meaning) and the report is derived from it:
+  // a rerun refreshes both; --force starts over.
   if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+  CreateParentFolder(o.out);
 
-  std::vector<std::string> skipped;
+  std::vector<SkippedPair> skipped;
   const auto entries = EnumerateEntries(spec, &skipped);
   if (entries.empty()) throw std::invalid_argument("the study has no entries (no solver supports any of its problems)");
-  for (const auto& s : skipped) fmt::print(stderr, "compare: skipped {}\n", s);
   const RunSummary summary = RunStudy(spec, entries, run);
   for (const auto& w : summary.warnings) fmt::print(stderr, "compare: warning: {}\n", w);
   fmt::print(stderr, "compare: {} entries in this shard, {} already in {}, {} run, {} not converged\n",
@@ -79,15 +80,28 @@ void RunCompare(const CompareOptions& o) {
   // Rank this study's lines (the file may hold other studies too).
   const std::string hash = StudyHash(spec);
   std::vector<nlohmann::json> mine;
+  std::set<std::string> keys;
   for (auto& l : ReadResultFile(o.out).lines)
-    if (l.contains("study") && l["study"].value("hash", "") == hash) mine.push_back(std::move(l));
-  const auto rows = Summarize(mine, rule);
-  fmt::print("{}", FormatTable(rows, rule));
-  // winner.json is derived from --out (all of this study's lines in it), so
+    if (l.contains("study") && l["study"].value("hash", "") == hash) {
+      if (l.contains("key") && l["key"].is_string()) keys.insert(l["key"].get<std::string>());
+      mine.push_back(std::move(l));
+    }
+  // One line per pair the study does not run, written once (shard 0 writes them).
+  for (const auto& s : skipped) {
+    fmt::print(stderr, "compare: skipped {}/{}: {}\n", spec.problems[s.problem].config.name, s.solver, s.reason);
+    const nlohmann::json line = SkippedLine(spec, s, entries.size());
+    if (run.shard_index != 0 || keys.count(line["key"].get<std::string>())) continue;
+    AppendJsonLine(o.out, line);
+    mine.push_back(line);
+  }
+  std::vector<Candidate> cands = GroupCandidates(mine);
+  ChooseWinners(cands, rule, spec.feasibility_tolerance);
+  fmt::print("{}", FormatTable(cands, rule));
+  // The winner file is derived from --out (all of this study's lines in it), so
   // every compare run rewrites it: documented, not guarded.
-  const auto dir = std::filesystem::path(o.out).parent_path();
-  const std::string winner_path = (dir / "winner.json").string();
-  std::ofstream(winner_path) << WinnerJson(rows, rule).dump(2) << "\n";
+  const std::string winner_path = WinnerPathFor(o.out);
+  const nlohmann::json study = {{"name", spec.name}, {"hash", hash}, {"results", o.out}};
+  std::ofstream(winner_path) << WinnerFileJson(cands, rule, spec.feasibility_tolerance, study).dump(2) << "\n";
   fmt::print("winner file: {}\n", winner_path);
   if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
 }
@@ -104,11 +118,11 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--jobs", o->jobs, "Entries run in parallel (threads)");
   cmd->add_option("--out", o->out, "Result lines (.jsonl), appended; finished entries are skipped on rerun");
   cmd->add_option("--report", o->report,
-                 "Write the HTML/Markdown report into this directory (refused if it holds a report, unless --force)");
+                 "Write the HTML/Markdown report into this directory (re-derived from --out on every run)");
   cmd->add_option("--rule", o->rule, "Winner rule: best-cost (default) or realtime:BUDGET_MS");
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
   cmd->add_flag("--force", o->force,
-               "Start over: delete an existing --out file instead of resuming, and replace an existing --report");
+               "Start over: delete an existing --out file instead of resuming");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o] { RunCompare(*o); });
 }

@@ -10,12 +10,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <thread>
 
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
+#include "pneuma/runners/control/deploy_config.h"
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/pidf_controller.h"
 #include "pneuma/runners/control/planner_faults.h"
@@ -47,44 +49,51 @@ struct MpcOptions {
   bool sync = false;
   bool plan_ahead = true;
   bool force = false;
+  bool print_config = false;
+  bool iterations_given = false, tolerance_given = false;
   PidfGains pidf;
 };
 
-// "winner:PATH" takes the problem's winner (and its settings) from a compare run.
-std::unique_ptr<Solver> ResolveSolver(const std::string& spec, const std::string& problem_name) {
+// What the controller runs: --problem and --solver, or a study's winner file
+// (runners/control/deploy_config.h) with --problem optional.
+struct Plan {
+  ProblemConfig problem;
+  std::unique_ptr<Solver> solver;
+  MpcSettings ms;
+  nlohmann::json source = {{"from", "flags"}};
+};
+
+Plan ResolvePlan(const MpcOptions& o) {
   const std::string prefix = "winner:";
-  if (spec.rfind(prefix, 0) != 0) return MakeSolver(spec);
-  const std::string path = spec.substr(prefix.size());
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument(fmt::format("{}: cannot read the winner file", path));
-  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  if (!j.is_object() || !j.contains("winners") || !j["winners"].is_object())
-    throw std::invalid_argument(fmt::format("{}: expected {{rule, winners: {{problem: {{solver, settings}}}}}}", path));
-  if (!j["winners"].contains(problem_name)) {
-    std::string have;
-    for (const auto& [k, v] : j["winners"].items()) have += (have.empty() ? "" : ", ") + k;
-    throw std::invalid_argument(fmt::format("{}: no winner for problem '{}' (winners for: {})", path, problem_name, have));
+  Plan p;
+  if (o.solver.rfind(prefix, 0) == 0 && o.controller == "mpc") {
+    std::optional<ProblemConfig> given;
+    if (!o.problem.empty()) given = ResolveProblem(o.problem);
+    const DeployConfig d = ResolveWinnerFile(o.solver.substr(prefix.size()), given, 1.0 / o.rate);
+    p.problem = d.problem;
+    p.solver = MakeSolver(d.solver);
+    for (const auto& [k, v] : d.settings) p.solver->Set(k, v);
+    p.ms.iterations = d.iterations;
+    p.ms.tolerance = d.tolerance;
+    p.source = d.source;
+  } else {
+    if (o.problem.empty()) throw std::invalid_argument("--problem is required (unless --solver winner:FILE)");
+    p.problem = ResolveProblem(o.problem);
+    if (o.controller == "mpc") p.solver = MakeSolver(o.solver);
   }
-  const auto& w = j["winners"][problem_name];
-  auto solver = MakeSolver(w.value("solver", ""));
-  if (w.contains("settings") && w["settings"].is_object())
-    for (const auto& [k, v] : w["settings"].items())
-      if (k != "max_iterations") solver->Set(k, v.is_string() ? v.get<std::string>() : v.dump());
-  return solver;
+  if (o.iterations_given || !p.source.contains("winner_file")) p.ms.iterations = o.iterations;
+  if (o.tolerance_given || !p.source.contains("winner_file")) p.ms.tolerance = o.tolerance;
+  p.ms.feedback = o.feedback;
+  p.ms.disturbance_gain = o.disturbance_gain;
+  p.ms.plan_ahead = o.plan_ahead;
+  return p;
 }
 
 void RunMpc(const MpcOptions& o) {
-  GuardOutputFiles({o.log, o.summary}, o.force);
-  const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
-  std::vector<PlannerFaultWindow> planner_faults = ParsePlannerFaults(o.inject_planner_faults);
-  if (!planner_faults.empty() && o.controller != "mpc")
-    throw std::invalid_argument("--inject-planner-faults needs --controller mpc (the PIDF has no planner)");
-  const ProblemConfig config = ResolveProblem(o.problem);
-  std::unique_ptr<Controller> controller;
-  if (o.controller == "pidf") {
-    controller = std::make_unique<PidfController>(config, o.pidf);
-  } else if (o.controller == "mpc") {
-    auto solver = ResolveSolver(o.solver, config.name);
+  Plan plan = ResolvePlan(o);
+  const ProblemConfig& config = plan.problem;
+  nlohmann::json what = {{"controller", o.controller}, {"problem", config.name}};
+  if (plan.solver) {
     for (const auto& kv : o.sets) {
       const auto eq = kv.find('=');
       if (eq == std::string::npos) throw std::invalid_argument(fmt::format("--set expects key=value, got '{}'", kv));
@@ -93,15 +102,27 @@ void RunMpc(const MpcOptions& o) {
       if (key == "max_iterations" || key == "tolerance")
         throw std::invalid_argument(fmt::format("--set {}: the planner's {} is --{}", key, key,
                                                 key == "tolerance" ? "tolerance" : "iterations"));
-      solver->Set(key, kv.substr(eq + 1));
+      plan.solver->Set(key, kv.substr(eq + 1));
     }
-    MpcSettings ms;
-    ms.feedback = o.feedback;
-    ms.iterations = o.iterations;
-    ms.tolerance = o.tolerance;
-    ms.disturbance_gain = o.disturbance_gain;
-    ms.plan_ahead = o.plan_ahead;
-    controller = std::make_unique<MpcController>(config, std::move(solver), ms);
+    what = DeployConfigJson(config, plan.solver->name(), TypedSettings(plan.solver->DescribeSettings()), plan.ms,
+                            plan.source);
+    what["controller"] = o.controller;
+  }
+  if (o.print_config) {
+    std::cout << what.dump(2) << std::endl;
+    return;
+  }
+  if (o.listen.empty()) throw std::invalid_argument("--listen is required");
+  GuardOutputFiles({o.log, o.summary}, o.force);
+  const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
+  std::vector<PlannerFaultWindow> planner_faults = ParsePlannerFaults(o.inject_planner_faults);
+  if (!planner_faults.empty() && o.controller != "mpc")
+    throw std::invalid_argument("--inject-planner-faults needs --controller mpc (the PIDF has no planner)");
+  std::unique_ptr<Controller> controller;
+  if (o.controller == "pidf") {
+    controller = std::make_unique<PidfController>(config, o.pidf);
+  } else if (o.controller == "mpc") {
+    controller = std::make_unique<MpcController>(config, std::move(plan.solver), plan.ms);
   } else {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
@@ -140,6 +161,7 @@ void RunMpc(const MpcOptions& o) {
   loop_done = true;
   if (injector.joinable()) injector.join();
   nlohmann::json j = s.ToJson();
+  j["config"] = what;
   j["started_mono_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(started).count();
   if (!planner_faults.empty()) j["planner_faults_injected"] = PlannerFaultsJson(planner_faults);
   fmt::print(stderr, "mpc: {} states answered, {} late, {} safe replies, reply latency p50/p99/max {:.0f}/{:.0f}/{:.0f} us, "
@@ -157,20 +179,27 @@ void RunMpc(const MpcOptions& o) {
 void AddMpcCommand(CLI::App& app) {
   auto o = std::make_shared<MpcOptions>();
   auto* cmd = app.add_subcommand("mpc", "Run a controller (MPC or the PIDF baseline) for a driver over UDP");
-  cmd->add_option("--solver", o->solver, "Solver backend, or winner:PATH (a compare run's winner.json)");
+  cmd->add_option("--solver", o->solver,
+                  "Solver backend (default boxddp), or winner:FILE (a compare/sweep winner file: its solver, "
+                  "settings and problem overrides)");
   cmd->add_option("--listen", o->listen,
-                  "Address to bind, udp://127.0.0.1:PORT (loopback unless --bind names another address)")
-      ->required();
+                  "Address to bind, udp://127.0.0.1:PORT (loopback unless --bind names another address); "
+                  "required unless --print-config");
+  cmd->add_flag("--print-config", o->print_config,
+                "Print exactly what would run (solver, settings, planner, N, dt, weights, model, source) and exit");
   cmd->add_option("--bind", o->bind,
                   "Bind this IPv4 address instead of loopback (e.g. 0.0.0.0); then --listen may be udp://:PORT");
   cmd->add_option("--inject-planner-faults", o->inject_planner_faults,
                   "TEST ONLY: make the planner throw or return NaN in windows KIND@START+LENGTH[,...] "
                   "(KIND throw|nan, seconds after start), e.g. throw@10+0.3,nan@20+1");
-  cmd->add_option("--problem", o->problem, "Shipped problem or YAML problem file")->required();
+  cmd->add_option("--problem", o->problem,
+                  "Shipped problem or YAML problem file (optional with --solver winner:FILE: the winner's own)");
   cmd->add_option("--controller", o->controller, "mpc (default) or pidf");
   cmd->add_option("--feedback", o->feedback, "Scale of the feedback gains, 0..1 (default 0.2)");
-  cmd->add_option("--iterations", o->iterations, "Solver iterations per planner update (default 10)");
-  cmd->add_option("--tolerance", o->tolerance, "Relative cost tolerance of a planner update (default 1e-6)");
+  auto* iterations = cmd->add_option("--iterations", o->iterations,
+                                     "Solver iterations per planner update (default 10, or the winner's)");
+  auto* tolerance = cmd->add_option("--tolerance", o->tolerance,
+                                    "Relative cost tolerance of a planner update (default 1e-6, or the winner's)");
   cmd->add_option("--disturbance-gain", o->disturbance_gain,
                   "Offset-free tracking: gain of the output-disturbance estimate, 0..1 (default 0: off)");
   cmd->add_option("--duration", o->duration, "Seconds from the first HELLO (default: until SIGINT/SIGTERM)");
@@ -190,7 +219,11 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--kp", o->pidf.kp, "PIDF proportional gain [V/MPa]");
   cmd->add_option("--ki", o->pidf.ki, "PIDF integral gain [V/(MPa s)]");
   cmd->add_option("--kd", o->pidf.kd, "PIDF derivative gain [V s/MPa]");
-  cmd->callback([o] { RunMpc(*o); });
+  cmd->callback([o, iterations, tolerance] {
+    o->iterations_given = iterations->count() > 0;
+    o->tolerance_given = tolerance->count() > 0;
+    RunMpc(*o);
+  });
 }
 
 }  // namespace pneuma::cli

@@ -4,20 +4,24 @@
 #include <unistd.h>
 
 #include <climits>
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/studies/report_runner.h"
+#include "pneuma/runners/studies/result_reader.h"
 #include "pneuma/runners/studies/sweep.h"
+#include "pneuma/runners/studies/winner.h"
 
 namespace pneuma::cli {
 namespace {
 
 struct SweepOptions {
-  std::string study, out = "sweep.jsonl", shard = "0/1", latency, report, emit_slurm;
+  std::string study, out = "sweep.jsonl", shard = "0/1", latency, report, emit_slurm, rule;
   int jobs = 1, shards = 3;
   bool force = false, quiet = false;
 };
@@ -34,6 +38,35 @@ std::string SelfPath() {
   return n > 0 ? std::string(self, static_cast<size_t>(n)) : std::string("pneuma");
 }
 
+// --rule, else the study's rule; a closed-loop-only sweep that names none is
+// judged on tracking (best-cost ranks open-loop solves only).
+std::string SweepRule(const SweepSpec& spec, const std::string& flag) {
+  if (!flag.empty()) return flag;
+  const bool closed_only = spec.modes.size() == 1 && spec.modes[0] == "closed_loop";
+  return closed_only && !spec.study.rule_given ? "tracking" : spec.study.rule;
+}
+
+// The winner file is derived from --out (this sweep's lines in it): rewritten by every run.
+void WriteWinnerFile(const SweepSpec& spec, const RankRule& rule, const std::string& out) {
+  const std::string hash = SweepHash(spec);
+  std::vector<nlohmann::json> mine;
+  for (auto& l : ReadResultFile(out).lines)
+    if (l.contains("study") && l["study"].value("hash", "") == hash) mine.push_back(std::move(l));
+  std::vector<Candidate> cands = GroupCandidates(mine);
+  ChooseWinners(cands, rule, spec.study.feasibility_tolerance);
+  const nlohmann::json study = {{"name", spec.study.name}, {"hash", hash}, {"results", out}, {"origin", spec.origin}};
+  const nlohmann::json file = WinnerFileJson(cands, rule, spec.study.feasibility_tolerance, study);
+  const std::string path = WinnerPathFor(out);
+  std::ofstream(path) << file.dump(2) << "\n";
+  for (const auto& [problem, w] : file["winners"].items())
+    fmt::print("winner ({}): {}: {}\n", rule.text, problem,
+               std::find_if(cands.begin(), cands.end(), [&](const Candidate& c) {
+                 return c.winner && c.problem == problem;
+               })->Label());
+  if (file["winners"].empty()) fmt::print("winner ({}): none (see the exclusions in {})\n", rule.text, path);
+  fmt::print("winner file: {}\n", path);
+}
+
 void RunSweepCommand(const SweepOptions& o) {
   SweepSpec spec = LoadSweepFile(o.study);
   if (!o.latency.empty()) spec.latency = o.latency;
@@ -48,13 +81,16 @@ void RunSweepCommand(const SweepOptions& o) {
   run.progress = !o.quiet;
   ParseShard(o.shard, run.shard_index, run.shard_count);
   if (o.jobs < 1) throw std::invalid_argument("--jobs: expected >= 1");
-  GuardOutputDir(o.report, ReportFileNames(), o.force);  // --out resumes; the report is refused up front
+  const RankRule rule = RankRule::Parse(SweepRule(spec, o.rule));
+  // --out resumes and the report is derived from it: a rerun refreshes both.
   if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+  CreateParentFolder(o.out);
   const auto entries = EnumerateSweep(spec);
   const RunSummary s = RunSweep(spec, entries, run);
   for (const auto& w : s.warnings) fmt::print(stderr, "sweep: warning: {}\n", w);
   fmt::print("sweep: {} entries in this shard, {} already in {}, {} run, {} not converged\n", s.total, s.already,
              o.out, s.ran, s.failed);
+  WriteWinnerFile(spec, rule, o.out);
   if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
 }
 
@@ -68,11 +104,14 @@ void AddSweepCommand(CLI::App& app) {
   cmd->add_option("--jobs", o->jobs, "Entries run in parallel (threads)");
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
   cmd->add_option("--latency", o->latency, "Closed loop policy delay: measured, 0 or MS");
-  cmd->add_option("--report", o->report, "Write the report into this directory");
+  cmd->add_option("--report", o->report, "Write the report into this directory (re-derived from --out on every run)");
+  cmd->add_option("--rule", o->rule,
+                  "Winner rule: best-cost, realtime:MS (open loop), tracking, tracking-within:MS (closed loop); "
+                  "default: the study's, tracking for a closed-loop-only sweep");
   cmd->add_option("--emit-slurm", o->emit_slurm, "Write a Slurm array job + merge job into DIR instead of running");
   cmd->add_option("--shards", o->shards, "Shards of the Slurm array (default 3)");
   cmd->add_flag("--force", o->force,
-               "Start over: delete an existing --out file, and replace an existing --report or --emit-slurm scripts");
+               "Start over: delete an existing --out file, and replace existing --emit-slurm scripts");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o] { RunSweepCommand(*o); });
 }

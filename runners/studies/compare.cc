@@ -50,120 +50,48 @@ RunSummary RunStudy(const StudySpec& spec, const std::vector<StudyEntry>& entrie
                            line["repeat"] = e.repeat;
                            line["problem_label"] = spec.problems[e.problem].label;
                            line["problem_hash"] = spec.problems[e.problem].hash;
+                           CompleteRecord(line, spec.problems[e.problem].config);
                            return line;
                          },
                          common);
 }
 
-RankRule RankRule::Parse(const std::string& text) {
-  RankRule r;
-  r.text = text;
-  if (text == "best-cost") return r;
-  const std::string prefix = "realtime:";
-  if (text.rfind(prefix, 0) == 0) {
-    try {
-      size_t used = 0;
-      r.budget_ms = std::stod(text.substr(prefix.size()), &used);
-      if (used == text.size() - prefix.size() && r.budget_ms > 0 && std::isfinite(r.budget_ms)) {
-        r.realtime = true;
-        return r;
-      }
-    } catch (const std::exception&) {
-    }
-  }
-  throw std::invalid_argument(fmt::format("--rule: expected best-cost or realtime:BUDGET_MS (> 0), got '{}'", text));
+nlohmann::json SkippedLine(const StudySpec& spec, const SkippedPair& pair, size_t n_entries) {
+  const StudyProblem& p = spec.problems[pair.problem];
+  nlohmann::json line = {{"solver", pair.solver},
+                         {"problem", p.config.name},
+                         {"status", "skipped"},
+                         {"status_detail", "skipped"},
+                         {"message", pair.reason},
+                         {"problem_label", p.label},
+                         {"problem_hash", p.hash},
+                         {"key", HashHex(p.hash + "|" + pair.solver + "|skipped")},
+                         {"study", {{"name", spec.name}, {"hash", StudyHash(spec)}, {"n_entries", n_entries}}}};
+  CompleteRecord(line, p.config);
+  return line;
 }
 
-namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-}  // namespace
-
-std::vector<TableRow> Summarize(const std::vector<nlohmann::json>& lines, const RankRule& rule) {
-  // Group by (problem, solver) in first-seen order; duplicate keys count once.
-  std::vector<std::pair<std::string, std::string>> order;
-  std::map<std::pair<std::string, std::string>, std::vector<const nlohmann::json*>> groups;
-  std::set<std::string> keys;
-  for (const auto& l : lines) {
-    if (l.contains("key")) {
-      if (!keys.insert(l["key"].get<std::string>()).second) continue;
-    }
-    auto id = std::make_pair(l.value("problem", std::string("?")), l.value("solver", std::string("?")));
-    if (!groups.count(id)) order.push_back(id);
-    groups[id].push_back(&l);
-  }
-  std::vector<TableRow> rows;
-  for (const auto& id : order) {
-    const auto& g = groups[id];
-    TableRow row;
-    row.problem = id.first;
-    row.solver = id.second;
-    row.repeats = static_cast<int>(g.size());
-    const nlohmann::json& first = *g.front();
-    row.status = first.value("status", std::string("error"));
-    row.cost = first.contains("cost") && first["cost"].is_number() ? first["cost"].get<double>() : std::nan("");
-    row.iterations = first.value("iterations", 0);
-    row.settings = first.value("settings", nlohmann::json::object());
-    std::vector<double> ms;
-    for (const auto* l : g) ms.push_back(1e3 * l->value("solve_time_s", 0.0));
-    row.median_ms = Median(ms);
-    row.min_ms = *std::min_element(ms.begin(), ms.end());
-    row.ms_per_iteration = row.iterations > 0 ? row.median_ms / row.iterations : row.median_ms;
-    rows.push_back(row);
-  }
-  // Gap and winner per problem.
+std::string FormatTable(const std::vector<Candidate>& cands, const RankRule& rule) {
   std::map<std::string, double> best;
-  for (const auto& r : rows)
-    if (r.status == "converged" && std::isfinite(r.cost))
-      best[r.problem] = best.count(r.problem) ? std::min(best[r.problem], r.cost) : r.cost;
-  std::map<std::string, int> winner;
-  for (size_t i = 0; i < rows.size(); ++i) {
-    TableRow& r = rows[i];
-    r.gap_percent = best.count(r.problem) && std::isfinite(r.cost)
-                        ? 100.0 * (r.cost - best[r.problem]) / std::max(std::abs(best[r.problem]), 1e-300)
-                        : std::nan("");
-    const bool eligible = r.status == "converged" && std::isfinite(r.cost) && (!rule.realtime || r.median_ms <= rule.budget_ms);
-    if (!eligible) continue;
-    auto it = winner.find(r.problem);
-    if (it == winner.end()) {
-      winner[r.problem] = static_cast<int>(i);
-      continue;
-    }
-    const TableRow& w = rows[it->second];
-    const double tol = 1e-6 * std::max(std::abs(w.cost), 1e-300);
-    const bool better = r.cost < w.cost - tol || (std::abs(r.cost - w.cost) <= tol && r.median_ms < w.median_ms);
-    if (better) it->second = static_cast<int>(i);
-  }
-  for (const auto& [p, i] : winner) rows[i].winner = true;
-  return rows;
-}
-
-std::string FormatTable(const std::vector<TableRow>& rows, const RankRule& rule) {
-  std::string out = fmt::format("{:<18} {:<13} {:<15} {:>16} {:>10} {:>6} {:>10} {:>10} {:>10}  {}\n", "problem",
-                                "solver", "status", "J", "gap %", "iters", "ms/iter", "total ms", "min ms", "");
+  for (const auto& c : cands)
+    if (c.excluded.empty() && std::isfinite(c.cost))
+      best[c.problem] = best.count(c.problem) ? std::min(best[c.problem], c.cost) : c.cost;
+  std::string out = fmt::format("{:<18} {:<13} {:<15} {:>16} {:>10} {:>10} {:>6} {:>10} {:>10}  {}\n", "problem",
+                                "solver", "status", "J", "gap %", "violation", "iters", "ms/iter", "total ms", "");
   std::string last;
-  for (const auto& r : rows) {
-    if (!last.empty() && r.problem != last) out += "\n";
-    last = r.problem;
-    out += fmt::format("{:<18} {:<13} {:<15} {:>16.10g} {:>10.3g} {:>6} {:>10.4f} {:>10.3f} {:>10.3f}  {}\n",
-                       r.problem, r.solver, r.status, r.cost, r.gap_percent, r.iterations, r.ms_per_iteration,
-                       r.median_ms, r.min_ms, r.winner ? "<- winner (" + rule.text + ")" : "");
+  for (const auto& c : cands) {
+    if (!last.empty() && c.problem != last) out += "\n";
+    last = c.problem;
+    const double gap = best.count(c.problem) && std::isfinite(c.cost)
+                           ? 100.0 * (c.cost - best[c.problem]) / std::max(std::abs(best[c.problem]), 1e-300)
+                           : std::nan("");
+    const double per_iter = c.iterations > 0 ? c.median_ms / c.iterations : c.median_ms;
+    const std::string note = c.winner ? "<- winner (" + rule.text + ")" : c.excluded.empty() ? "" : "not ranked: " + c.excluded;
+    out += fmt::format("{:<18} {:<13} {:<15} {:>16.10g} {:>10.3g} {:>10.2g} {:>6} {:>10.4f} {:>10.3f}  {}\n",
+                       c.problem, c.solver, c.status_detail, c.cost, gap, c.max_violation, c.iterations, per_iter,
+                       c.median_ms, note);
   }
   return out;
-}
-
-nlohmann::json WinnerJson(const std::vector<TableRow>& rows, const RankRule& rule) {
-  nlohmann::json winners = nlohmann::json::object();
-  for (const auto& r : rows)
-    if (r.winner)
-      winners[r.problem] = {{"solver", r.solver}, {"settings", r.settings}, {"cost", r.cost}, {"median_ms", r.median_ms}};
-  return {{"rule", rule.text}, {"winners", winners}};
 }
 
 }  // namespace pneuma

@@ -1,40 +1,27 @@
 #pragma once
 // The batch solver comparison: run a study's entries (resumable, sharded,
-// parallel), then rank the solvers per problem under a stated rule.
+// parallel), then rank the solvers per problem under a stated rule
+// (runners/studies/winner.h).
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "pneuma/runners/studies/entry_runner.h"
 #include "pneuma/runners/studies/study.h"
+#include "pneuma/runners/studies/winner.h"
 
 namespace pneuma {
 
 RunSummary RunStudy(const StudySpec& spec, const std::vector<StudyEntry>& entries, const RunOptions& options);
 
-/// Ranking rule: "best-cost" or "realtime:BUDGET_MS".
-struct RankRule {
-  bool realtime = false;
-  double budget_ms = 0;
-  std::string text = "best-cost";
-  static RankRule Parse(const std::string& text);  ///< throws on a bad rule
-};
+/// The line written for a pair the study does not run: status `skipped`, the
+/// reason as `message`, no entry_index (it is no entry) and a key of its own (written once).
+nlohmann::json SkippedLine(const StudySpec& spec, const SkippedPair& pair, size_t n_entries);
 
-struct TableRow {
-  std::string problem, solver, status;
-  double cost = 0;          ///< NaN when failed
-  double gap_percent = 0;   ///< to the best converged J of the problem
-  int iterations = 0;
-  double ms_per_iteration = 0, median_ms = 0, min_ms = 0;
-  int repeats = 0;
-  bool winner = false;
-  nlohmann::json settings;
-};
-
-/// One row per (problem, solver) over the lines given (repeats aggregated).
-std::vector<TableRow> Summarize(const std::vector<nlohmann::json>& lines, const RankRule& rule);
-std::string FormatTable(const std::vector<TableRow>& rows, const RankRule& rule);
-/// {rule, winners: {problem: {solver, settings, cost, median_ms}}}.
-nlohmann::json WinnerJson(const std::vector<TableRow>& rows, const RankRule& rule);
+/// The ranked table: one row per candidate with its fine status
+/// (`acceptable` is not `converged`), J, gap to the problem's best ranked J,
+/// constraint violation, iterations and timings; the winner marked, an
+/// excluded candidate's reason beside it.
+std::string FormatTable(const std::vector<Candidate>& cands, const RankRule& rule);
 
 }  // namespace pneuma

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -15,6 +16,7 @@
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/problems/registry.h"
 #include "pneuma/common/yaml_fields.h"
+#include "pneuma/runners/studies/winner.h"
 #include "pneuma/solvers/registry.h"
 
 namespace pneuma {
@@ -87,13 +89,13 @@ StudySpec ParseStudyYaml(const std::string& text, const std::string& path, const
   StudySpec spec;
   spec.origin = path;
   const std::filesystem::path dir(base_dir);
-  static const std::set<std::string> kKeys = {"name",     "problems", "solvers", "repeat",     "rule",
-                                              "settings", "sweep",    "modes",   "closed_loop"};
+  static const std::set<std::string> kKeys = {"name",     "problems", "solvers", "repeat",      "rule",
+                                              "settings", "sweep",    "modes",   "closed_loop", "feasibility_tolerance"};
   std::set<std::string> seen;
   for (const auto& kv : root) {
     if (!kv.first.IsScalar()) Fail(path, "(top level)", "expected key names, got a sequence or mapping as a key");
     const std::string key = kv.first.Scalar();
-    if (!kKeys.count(key)) Fail(path, key, "unknown key; valid: name, problems, solvers, repeat, rule, settings, sweep, modes, closed_loop");
+    if (!kKeys.count(key)) Fail(path, key, "unknown key; valid: name, problems, solvers, repeat, rule, feasibility_tolerance, settings, sweep, modes, closed_loop");
     if (!seen.insert(key).second) Fail(path, key, "duplicate key");
   }
   try {
@@ -114,7 +116,21 @@ StudySpec ParseStudyYaml(const std::string& text, const std::string& path, const
       if (spec.repeat < 1 || spec.repeat > kMaxStudyRepeat)
         Fail(path, "repeat", fmt::format("expected {}, got {}", what, spec.repeat));
     }
-    if (root["rule"]) spec.rule = As<std::string>(root["rule"], path, "rule", "best-cost or realtime:MS");
+    if (root["rule"]) {
+      spec.rule = As<std::string>(root["rule"], path, "rule", "best-cost, realtime:MS, tracking or tracking-within:MS");
+      spec.rule_given = true;
+      try {
+        RankRule::Parse(spec.rule);
+      } catch (const std::invalid_argument& e) {
+        Fail(path, "rule", e.what());
+      }
+    }
+    if (root["feasibility_tolerance"]) {
+      const char* what = "a finite number >= 0";
+      spec.feasibility_tolerance = As<double>(root["feasibility_tolerance"], path, "feasibility_tolerance", what);
+      if (!(spec.feasibility_tolerance >= 0 && std::isfinite(spec.feasibility_tolerance)))
+        Fail(path, "feasibility_tolerance", fmt::format("expected {}, got {}", what, spec.feasibility_tolerance));
+    }
     if (root["settings"]) {
       if (!root["settings"].IsMap()) Fail(path, "settings", "expected {solver: {key: value}}");
       for (const auto& s : root["settings"]) {
@@ -139,7 +155,7 @@ StudySpec ParseStudyYaml(const std::string& text, const std::string& path, const
   return spec;
 }
 
-std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<std::string>* skipped) {
+std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<SkippedPair>* skipped) {
   std::vector<StudyEntry> entries;
   for (size_t pi = 0; pi < spec.problems.size(); ++pi) {
     const Problem problem = BuildProblem(spec.problems[pi].config);
@@ -153,7 +169,7 @@ std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<std:
           settings_text += k + "=" + v + ";";
         }
       if (auto why = solver->ExplainUnsupported(problem); !why.empty()) {
-        if (skipped) skipped->push_back(fmt::format("{}/{}: {}", spec.problems[pi].config.name, solver_name, why));
+        if (skipped) skipped->push_back({static_cast<int>(pi), solver_name, why});
         continue;
       }
       for (int r = 0; r < spec.repeat; ++r) {

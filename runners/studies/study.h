@@ -25,7 +25,9 @@ struct StudySpec {
   /// Per-solver settings (solver --set): solver -> key -> value.
   std::map<std::string, std::map<std::string, std::string>> settings;
   int repeat = 3;
-  std::string rule = "best-cost";
+  std::string rule = "best-cost";       ///< winner rule (runners/studies/winner.h RankRule)
+  bool rule_given = false;              ///< the file named a rule
+  double feasibility_tolerance = 1e-6;  ///< largest violation a ranked solve may have
 };
 
 struct StudyEntry {
@@ -42,7 +44,7 @@ inline constexpr int kMaxStudyRepeat = 1000;
 
 /// Reads a study file. Keys: name, problems (list of shipped names or problem
 /// files relative to the study file), solvers (list), repeat (1..1000), rule,
-/// settings ({solver: {key: value}}). Throws std::invalid_argument naming the
+/// feasibility_tolerance (>= 0, default 1e-6), settings ({solver: {key: value}}). Throws std::invalid_argument naming the
 /// file and key (ProblemFileError for a bad problem file it names).
 StudySpec LoadStudyFile(const std::string& path);
 /// The same from YAML text: `origin` names it in messages (and becomes
@@ -50,9 +52,15 @@ StudySpec LoadStudyFile(const std::string& path);
 StudySpec ParseStudyYaml(const std::string& text, const std::string& origin, const std::string& base_dir);
 /// Adds a problem by shipped name or file path.
 void AddStudyProblem(StudySpec& spec, const std::string& name_or_file);
+/// A (problem, solver) pair the study does not run: the solver does not support the problem.
+struct SkippedPair {
+  int problem = 0;  ///< index into StudySpec::problems
+  std::string solver, reason;
+};
+
 /// Every (problem, solver, repeat) whose solver supports the problem, in a fixed order.
-/// `skipped` receives "problem/solver: reason" for unsupported pairs.
-std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<std::string>* skipped = nullptr);
+/// `skipped` receives the unsupported pairs with the reason.
+std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<SkippedPair>* skipped = nullptr);
 /// Hash identifying the whole study (problems, solvers, settings, repeat).
 std::string StudyHash(const StudySpec& spec);
 /// 64-bit FNV-1a as 16 hex digits.

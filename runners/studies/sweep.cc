@@ -13,9 +13,11 @@
 #include "pneuma/problems/build_problem.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/runners/control/closed_loop.h"
+#include "pneuma/runners/control/deploy_config.h"
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/rig_plant.h"
 #include "pneuma/runners/studies/result_io.h"
+#include "pneuma/runners/studies/winner.h"
 #include "pneuma/common/yaml_fields.h"
 #include "pneuma/solvers/registry.h"
 
@@ -30,26 +32,14 @@ constexpr double kMaxSweepEntries = 1e6;
 
 bool IsSolverKey(const std::string& key) { return key.rfind("solver.", 0) == 0; }
 
-// The problem with the grid point's problem-file keys applied: through the
-// problem-file reader, so every key is validated exactly as in a file.
+// The problem with the grid point's problem-file keys applied (the same
+// function applies a winner's grid when it is deployed).
 ProblemConfig ApplyProblemKeys(const SweepSpec& spec, const SweepEntry& e) {
-  YAML::Node root = YAML::Load(spec.study.problems[e.problem].yaml);
-  for (size_t a = 0; a < spec.axes.size(); ++a) {
-    const std::string& key = spec.axes[a].key;
-    if (IsSolverKey(key)) continue;
-    YAML::Node node = root;
-    size_t start = 0;
-    std::vector<std::string> parts;
-    for (size_t dot; (dot = key.find('.', start)) != std::string::npos; start = dot + 1)
-      parts.push_back(key.substr(start, dot - start));
-    parts.push_back(key.substr(start));
-    std::vector<YAML::Node> chain = {root};
-    for (size_t i = 0; i + 1 < parts.size(); ++i) chain.push_back(chain.back()[parts[i]]);
-    chain.back()[parts.back()] = YAML::Load(spec.axes[a].values[e.point[a]]);
-  }
-  YAML::Emitter out;
-  out << root;
-  return ParseProblemYaml(out.c_str(), fmt::format("{} (sweep point {})", spec.origin, e.index));
+  std::vector<std::pair<std::string, std::string>> keys;
+  for (size_t a = 0; a < spec.axes.size(); ++a)
+    if (!IsSolverKey(spec.axes[a].key)) keys.emplace_back(spec.axes[a].key, spec.axes[a].values[e.point[a]]);
+  return ApplyProblemOverrides(spec.study.problems[e.problem].config, keys,
+                               fmt::format("{} (sweep point {})", spec.origin, e.index));
 }
 
 std::unique_ptr<Solver> MakeEntrySolver(const SweepSpec& spec, const SweepEntry& e) {
@@ -71,10 +61,9 @@ nlohmann::json RunOpenLoop(const ProblemConfig& config, Solver& solver) {
 
 nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& config, std::unique_ptr<Solver> solver) {
   const std::string solver_name = solver->name();
+  const nlohmann::json settings = TypedSettings(solver->DescribeSettings());
   MpcSettings ms;
-  ms.iterations = solver->settings().max_iterations < 200 ? solver->settings().max_iterations : 10;
-  // A tolerance the study sets is the planner's; the solvers' offline default is replaced by the MPC's.
-  if (solver->settings().tolerance != SolverSettings{}.tolerance) ms.tolerance = solver->settings().tolerance;
+  PlannerSettingsFromSolver(solver->settings(), ms);
   MpcController mpc(config, std::move(solver), ms);
   std::unique_ptr<Plant> plant;
   if (spec.plant == "model") {
@@ -92,9 +81,14 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   o.duration_s = spec.duration_s;
   o.settle_s = spec.settle_s;
   o.latency = LatencyModel::Parse(spec.latency);
-  const ClosedLoopMetrics m = RunClosedLoop(mpc, *plant, o);
+  ClosedLoopTrace trace;
+  const ClosedLoopMetrics m = RunClosedLoop(mpc, *plant, o, &trace);
   const long ticks = std::lround(spec.duration_s / config.dt);
+  bool in_bounds = true;
+  for (const auto& u : trace.u)
+    for (double v : u) in_bounds = in_bounds && v >= config.u_min - 1e-12 && v <= config.u_max + 1e-12;
   nlohmann::json j = {{"solver", solver_name}, {"problem", config.name}, {"status", "converged"}};
+  j["settings"] = settings;
   j["plant"] = m.plant;
   j["solve_time_s"] = m.compute_ms_p50 * 1e-3;
   j["metrics"] = {{"command_total_variation", m.command_total_variation},
@@ -103,6 +97,8 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
                   {"compute_ms_p99", m.compute_ms_p99},
                   {"compute_ms_max", m.compute_ms_max},
                   {"deadline_misses", m.deadline_misses},
+                  {"safe_replies", m.safe_replies},
+                  {"commands_in_bounds", in_bounds},
                   {"ticks", ticks},
                   {"loop_rate_hz", 1.0 / config.dt}};
   // What the problem tracks: pressures, or (the joint) an angle.
@@ -228,12 +224,17 @@ RunSummary RunSweep(const SweepSpec& spec, const std::vector<SweepEntry>& entrie
   for (const auto& e : entries) keyed.push_back({e.index, e.key});
   const nlohmann::json common = {
       {"study", {{"name", spec.study.name}, {"hash", SweepHash(spec)}, {"n_entries", entries.size()}}}};
+  const nlohmann::json closed_loop = {{"duration_s", spec.duration_s},
+                                      {"settle_s", spec.settle_s},
+                                      {"latency", spec.latency},
+                                      {"plant", spec.plant}};
   return RunKeyedEntries(spec.study.name, keyed, o,
                          [&](size_t i) {
                            const SweepEntry& e = entries[i];
                            nlohmann::json line;
+                           ProblemConfig config = spec.study.problems[e.problem].config;
                            try {
-                             const ProblemConfig config = ApplyProblemKeys(spec, e);
+                             config = ApplyProblemKeys(spec, e);
                              auto solver = MakeEntrySolver(spec, e);
                              line = e.mode == "open_loop" ? RunOpenLoop(config, *solver)
                                                           : RunClosedLoopEntry(spec, config, std::move(solver));
@@ -250,6 +251,8 @@ RunSummary RunSweep(const SweepSpec& spec, const std::vector<SweepEntry>& entrie
                            }
                            line["grid"] = grid;
                            line["problem_hash"] = spec.study.problems[e.problem].hash;
+                           if (e.mode == "closed_loop") line["closed_loop"] = closed_loop;
+                           CompleteRecord(line, config);
                            return line;
                          },
                          common);
