@@ -74,6 +74,12 @@ set_tests_properties(runners.fault_soak PROPERTIES LABELS runners TIMEOUT 900)
 
 # Google Benchmark binaries (figures, no assertions).
 add_subdirectory(bench)
+# CLI conventions (--version, help, did-you-mean, exit codes, solve's summary and exit status).
+add_test(NAME runners.cli_conventions COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/cli_conventions_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.cli_conventions PROPERTIES LABELS runners TIMEOUT 300)
+# A closed-loop sweep's winner deployed: the winner file, mpc --print-config, the refusals.
+add_test(NAME runners.deploy COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/deploy_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.deploy PROPERTIES LABELS runners TIMEOUT 600)
 # Security of the control link through the CLI: the bind rule, a stranger's flood, FAULT rate limits.
 add_test(NAME runners.control_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/control_link_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.control_link PROPERTIES LABELS runners TIMEOUT 300)

@@ -3,7 +3,7 @@
 # writes files refuses to replace an existing one (exit 2, naming the file and
 # --force, before doing any work, the file untouched) unless --force is
 # given; the appending outputs (compare/sweep --out resume, solve --out
-# appends) and compare's winner.json (derived from --out) are the documented
+# appends) and compare's <out stem>.winner.json and --report (derived from --out) are the documented
 # exceptions. Also: model.params_file resolves relative to the problem file,
 # whatever the current directory.
 set -euo pipefail
@@ -37,13 +37,15 @@ forced() {
   forced=$((forced + 1))
 }
 
-# compare: --out resumes, winner.json is rewritten, --report is guarded.
+# compare: --out resumes; c.winner.json and --report are derived from it, so a
+# rerun of the finished study refreshes them.
 "$pneuma" compare --problems chamber-sine --solvers boxddp --repeat 1 --quiet --out c.jsonl --report rep >/dev/null
-test -f rep/index.html && test -f winner.json
+test -f rep/index.html && test -f c.winner.json
 "$pneuma" compare --problems chamber-sine --solvers boxddp --repeat 1 --quiet --out c.jsonl >/dev/null  # resume: fine
 test "$(wc -l <c.jsonl)" -eq 1
-refuse rep/index.html "$pneuma" compare --problems chamber-sine --solvers ilqg --repeat 1 --quiet --out c.jsonl --report rep
-test "$(wc -l <c.jsonl)" -eq 1  # refused before running anything
+rm rep/report.md
+"$pneuma" compare --problems chamber-sine --solvers boxddp --repeat 1 --quiet --out c.jsonl --report rep >/dev/null
+test "$(wc -l <c.jsonl)" -eq 1 && test -f rep/report.md  # nothing rerun, the report refreshed
 forced "$pneuma" compare --problems chamber-sine --solvers ilqg --repeat 1 --quiet --out c.jsonl --report rep --force
 test "$(wc -l <c.jsonl)" -eq 1 && grep -q '"solver":"ilqg"' c.jsonl  # --force started --out over
 
@@ -68,7 +70,9 @@ repeat: 1
 sweep: {horizon.N: [10, 20]}
 YAML
 "$pneuma" sweep sweep.yaml --out s.jsonl --report srep --quiet >/dev/null
-refuse srep/index.html "$pneuma" sweep sweep.yaml --out s.jsonl --report srep --quiet
+test -f s.winner.json
+"$pneuma" sweep sweep.yaml --out s.jsonl --report srep --quiet >/dev/null  # refreshed, not refused
+test "$(wc -l <s.jsonl)" -eq 2
 forced "$pneuma" sweep sweep.yaml --out s.jsonl --report srep --quiet --force
 "$pneuma" sweep sweep.yaml --emit-slurm slurm --shards 2 >/dev/null
 refuse slurm/sweep_array.sbatch "$pneuma" sweep sweep.yaml --emit-slurm slurm --shards 2
