@@ -51,8 +51,8 @@ RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntr
   }
   const nlohmann::json machine = MachineInfo();
   const std::string revision = GitRevision();
-  Progress progress(fmt::format("{} shard {}/{}", label, o.shard_index, o.shard_count), static_cast<int>(todo.size()),
-                    o.progress);
+  const std::string name = o.shard_count > 1 ? fmt::format("{} shard {}/{}", label, o.shard_index, o.shard_count) : label;
+  Progress progress(name, static_cast<int>(todo.size()), o.progress);
   std::mutex write_mu;
   std::atomic<size_t> next{0};
   std::atomic<int> failed{0};

@@ -6,7 +6,8 @@
 namespace pneuma {
 
 Progress::Progress(std::string label, int total, bool enabled)
-    : label_(std::move(label)), total_(total), enabled_(enabled && total > 0), tty_(::isatty(2) == 1),
+    // Only a terminal gets progress: a log or a pipe gets the results and the summary, nothing extra.
+    : label_(std::move(label)), total_(total), tty_(::isatty(2) == 1), enabled_(enabled && total > 0 && tty_),
       start_(std::chrono::steady_clock::now()), last_print_(start_) {}
 
 void Progress::Tick() {
@@ -14,8 +15,7 @@ void Progress::Tick() {
   ++done_;
   const auto now = std::chrono::steady_clock::now();
   const double since = std::chrono::duration<double>(now - last_print_).count();
-  // A terminal redraws often; a log gets a line every 10 s or 10 %.
-  if (enabled_ && (tty_ ? since > 0.1 : (since > 10.0 || done_ % std::max(1, total_ / 10) == 0))) {
+  if (enabled_ && since > 0.1) {  // redrawn in place at most 10 times a second
     last_print_ = now;
     Print(false);
   }
@@ -30,14 +30,10 @@ void Progress::Print(bool final_line) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double rate = elapsed > 0 ? done_ / elapsed : 0;
   const double eta = rate > 0 ? (total_ - done_) / rate : 0;
-  if (tty_) {
-    const int width = 30, filled = total_ ? width * done_ / total_ : width;
-    fmt::print(stderr, "\r{} [{}{}] {}/{} {:.1f}/s ETA {:.0f} s ", label_, std::string(filled, '#'),
-               std::string(width - filled, '.'), done_, total_, rate, eta);
-    if (final_line) fmt::print(stderr, "\n");
-  } else {
-    fmt::print(stderr, "{}: {}/{} done, {:.1f}/s, ETA {:.0f} s\n", label_, done_, total_, rate, eta);
-  }
+  const int width = 30, filled = total_ ? width * done_ / total_ : width;
+  fmt::print(stderr, "\r{} [{}{}] {}/{} {:.1f}/s ETA {:.0f} s ", label_, std::string(filled, '#'),
+             std::string(width - filled, '.'), done_, total_, rate, eta);
+  if (final_line) fmt::print(stderr, "\n");
 }
 
 }  // namespace pneuma

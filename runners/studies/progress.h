@@ -1,5 +1,5 @@
 #pragma once
-// Progress on stderr: a live bar on a terminal, plain periodic lines otherwise.
+// Progress on stderr: a live bar on a terminal, nothing when stderr is not one.
 #include <chrono>
 #include <mutex>
 #include <string>
@@ -17,7 +17,7 @@ class Progress {
   void Print(bool final_line);
   std::string label_;
   int total_, done_ = 0;
-  bool enabled_, tty_;
+  bool tty_, enabled_;
   std::chrono::steady_clock::time_point start_, last_print_;
   std::mutex mu_;
 };

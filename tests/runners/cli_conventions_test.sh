@@ -49,4 +49,9 @@ if [ "$(id -u)" -ne 0 ]; then
 fi
 expect_rc 2 "$pneuma" solve chamber-sine --out "$dir"      # a directory
 grep -q "cannot be written (a directory)" "$dir/err" || fail "directory --out: $(cat "$dir/err")"
+# Progress only on a terminal: a pipe gets the summary, no progress lines (and never "shard 0/1").
+expect_rc 0 "$pneuma" compare --problems chamber-sine --solvers boxddp --repeat 2 --out "$dir/c.jsonl"
+grep -q "ETA" "$dir/err" && fail "progress lines off a terminal: $(cat "$dir/err")"
+grep -q "shard 0/1" "$dir/err" && fail "an unsharded run names no shard: $(cat "$dir/err")"
+test -f "$dir/c.winner.json" || fail "compare writes <out stem>.winner.json"
 echo "cli conventions: ok"
