@@ -7,5 +7,5 @@ trap 'rm -rf "$dir"' EXIT
 "$pneuma" compare --problems chamber-sine,joint-1dof --solvers boxddp,ilqg,ipopt-ms --repeat 2 --quiet \
   --out "$dir/results.jsonl" --report "$dir/report" >"$dir/table.txt"
 grep -q "winner" "$dir/table.txt"
-test -f "$dir/winner.json"
+test -f "$dir/results.winner.json"  # <out stem>.winner.json
 /usr/bin/python3 "$src/tests/reports/test_report.py" "$dir/results.jsonl"
