@@ -48,7 +48,35 @@ nlohmann::json RunBench(const std::string& filter, const BenchOptions& options) 
           {"load_average_1min", LoadAverage1()},
           {"quick", options.quick},
           {"figures", figures},
-          {"headline", Headline(figures)}};
+          {"headline", Headline(figures)},
+          {"targets", HeadlineTargets(Headline(figures))}};
+}
+
+const std::vector<HeadlineTarget>& HeadlineTargetTable() {
+  // The targets of docs/performance.md's headline table (issue 7).
+  static const std::vector<HeadlineTarget> t = {
+      {"hand40_update_ms", '<', 1.0, "< 1 ms"},
+      {"hand40_block_vs_dense_ratio", '>', 20.0, ">= 20x"},
+      {"ddp_iteration_over_rollout", '<', 4.0, "<= 4"},
+      {"boxddp_vs_ipopt_ms_ratio", '>', 100.0, ">= 100x"},
+      {"scaling_exponent_N", '<', 1.1, "<= 1.1"},
+      {"scaling_exponent_nact", '<', 1.1, "<= 1.1"},
+      {"threads2_speedup", '>', 1.7, ">= 1.7"},
+      {"realtime_highest_rate_without_misses_hz", '>', 200.0, ">= 200 Hz"},
+  };
+  return t;
+}
+
+nlohmann::json HeadlineTargets(const nlohmann::json& headline) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& t : HeadlineTargetTable()) {
+    if (!headline.contains(t.key) || !headline[t.key].is_number()) continue;
+    const double v = headline[t.key].get<double>();
+    // "< 1 ms" is strict; the ">= / <=" targets include their bound.
+    const bool met = t.op == '<' ? (t.text[1] == '=' ? v <= t.bound : v < t.bound) : v >= t.bound;
+    out[t.key] = {{"target", t.text}, {"met", met}};
+  }
+  return out;
 }
 
 nlohmann::json Headline(const nlohmann::json& f) {
@@ -80,20 +108,34 @@ std::string Num(const nlohmann::json& v, const char* fmt_spec = "{:.3g}") {
   return v.is_number() ? fmt::format(fmt::runtime(fmt_spec), v.get<double>()) : std::string("-");
 }
 
+// A repeated timing's spread: "min-p90-max ms".
+std::string Spread(const nlohmann::json& stats) {
+  if (!stats.is_object()) return "-";
+  return fmt::format("{}-{}-{} ms", Num(stats.value("min_ms", nlohmann::json())), Num(stats.value("p90_ms", nlohmann::json())),
+                     Num(stats.value("max_ms", nlohmann::json())));
+}
+
 }  // namespace
 
 std::string BenchTable(const nlohmann::json& r) {
   std::string out = fmt::format("Pneuma bench, {} ({}, {} threads; load {:.1f}), git {}\n\n", r.value("date", ""),
                                 r["machine"].value("cpu", "?"), r["machine"].value("cores", 0),
                                 r.value("load_average_1min", 0.0), r.value("git", "?"));
-  out += "| headline | value |\n|---|---|\n";
-  for (const auto& [k, v] : r["headline"].items()) out += fmt::format("| {} | {} |\n", k, Num(v, "{:.4g}"));
+  out += "| headline | value | target | met |\n|---|---|---|---|\n";
+  const nlohmann::json targets = HeadlineTargets(r["headline"]);
+  for (const auto& [k, v] : r["headline"].items()) {
+    const nlohmann::json t = targets.value(k, nlohmann::json::object());
+    out += fmt::format("| {} | {} | {} | {} |\n", k, Num(v, "{:.4g}"), t.value("target", "-"),
+                       t.contains("met") ? (t["met"].get<bool>() ? "met" : "NOT MET") : "-");
+  }
   const nlohmann::json& f = r["figures"];
   if (f.contains("hand40_update")) {
     const auto& h = f["hand40_update"];
-    out += fmt::format("\nhand-40 MPC update (median wall; CPU in brackets): blocks {} ms ({} ms), stacked {} ms ({} ms); "
+    out += fmt::format("\nhand-40 MPC update (median wall, spread min-p90-max over {} updates; CPU in brackets): blocks {} ms "
+                       "({}) ({} ms), stacked {} ms ({} ms); "
                        "ratio x{}; {} iterations per update; one iteration per update (--iterations 1): {} ms\n",
-                       Num(h["blocks"]["wall"]["median_ms"]), Num(h["blocks"]["cpu"]["median_ms"]),
+                       h["blocks"]["wall"].value("n", 0), Num(h["blocks"]["wall"]["median_ms"]), Spread(h["blocks"]["wall"]),
+                       Num(h["blocks"]["cpu"]["median_ms"]),
                        Num(h["stacked"]["wall"]["median_ms"]), Num(h["stacked"]["cpu"]["median_ms"]),
                        Num(h["block_vs_dense_ratio"]), Num(h["blocks_mean_iterations"]),
                        Num(h["update_one_iteration_ms"]));
@@ -107,11 +149,12 @@ std::string BenchTable(const nlohmann::json& r) {
     }
   }
   if (f.contains("vs_ipopt")) {
-    out += "\n| vs Ipopt | boxddp ms | boxddp warm ms | ipopt-ms ms | ipopt-dircol ms | ms/boxddp | dircol/boxddp | J gap boxddp-ms |\n"
+    out += "\n| vs Ipopt | boxddp ms (min-p90-max) | boxddp warm ms | ipopt-ms ms | ipopt-dircol ms | ms/boxddp | dircol/boxddp | J gap boxddp-ms |\n"
            "|---|---|---|---|---|---|---|---|\n";
     for (const char* p : {"chamber-sine", "joint-1dof"}) {
       const auto& v = f["vs_ipopt"][p];
-      out += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", p, Num(v["boxddp"]["wall"]["median_ms"]),
+      out += fmt::format("| {} | {} ({}) | {} | {} | {} | {} | {} | {} |\n", p, Num(v["boxddp"]["wall"]["median_ms"]),
+                         Spread(v["boxddp"]["wall"]),
                          Num(v["boxddp_warm"]["wall"]["median_ms"]),
                          Num(v["ipopt-ms"]["wall"]["median_ms"]), Num(v["ipopt-dircol"]["wall"]["median_ms"]),
                          Num(v["ipopt_ms_over_boxddp"]), Num(v["ipopt_dircol_over_boxddp"]), Num(v["boxddp_ms_gap_rel"]));

@@ -27,12 +27,24 @@ struct BenchFigure {
 const std::vector<BenchFigure>& BenchFigures();
 
 /// Runs the figures whose name matches filter (ECMAScript regex, searched);
-/// returns {"date", "machine", "figures": {name: ...}, "headline": {...}}.
+/// returns {"date", "machine", "figures": {name: ...}, "headline": {...}, "targets": {...}}.
 /// Throws std::invalid_argument on a bad regex or when nothing matches.
 nlohmann::json RunBench(const std::string& filter, const BenchOptions& options);
 
 /// The headline ratios from the figures present (missing figures: absent keys).
 nlohmann::json Headline(const nlohmann::json& figures);
+
+/// A headline's target: met when value op bound ('<': below, '<=' when the
+/// text says so; '>': at least).
+struct HeadlineTarget {
+  const char* key;
+  char op;
+  double bound;
+  const char* text;
+};
+const std::vector<HeadlineTarget>& HeadlineTargetTable();
+/// {key: {target, met}} for the headline keys that have a target.
+nlohmann::json HeadlineTargets(const nlohmann::json& headline);
 
 /// Plain-text table of every figure and the headline (also valid Markdown).
 std::string BenchTable(const nlohmann::json& results);

@@ -22,9 +22,15 @@ rows = f["stiff_model"]["rows"]
 assert all(r["finite"] for r in rows), rows
 errs = [r["max_error_kPa"] for r in rows if r["integrator"].startswith("rk4")]
 assert errs[0] > errs[2], errs  # RK4 converges with substeps
+t = j["targets"]  # each headline with a target says whether it was met
+for k in ["hand40_update_ms", "hand40_block_vs_dense_ratio", "ddp_iteration_over_rollout", "boxddp_vs_ipopt_ms_ratio",
+          "threads2_speedup"]:
+    assert isinstance(t[k]["target"], str) and isinstance(t[k]["met"], bool), (k, t.get(k))
+assert t["hand40_block_vs_dense_ratio"]["met"] == (h["hand40_block_vs_dense_ratio"] >= 20), t
 print("bench smoke: headline", json.dumps(h))
 PY
-grep -q "| headline | value |" "$tmp/b.md"
+grep -q "| headline | value | target | met |" "$tmp/b.md"
+grep -q "min-p90-max" "$tmp/b.md"  # repeated figures with their spread
 # A bad filter is a clear error, not an empty run.
 if "$pneuma" bench --filter 'nothing-matches' 2> "$tmp/err.txt"; then echo "bad filter accepted"; exit 1; fi
 grep -q "matches no figure" "$tmp/err.txt"
