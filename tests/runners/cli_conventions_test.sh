@@ -49,6 +49,9 @@ if [ "$(id -u)" -ne 0 ]; then
 fi
 expect_rc 2 "$pneuma" solve chamber-sine --out "$dir"      # a directory
 grep -q "cannot be written (a directory)" "$dir/err" || fail "directory --out: $(cat "$dir/err")"
+# sysid: --out's folder is created (and the path checked) before the logs are read and the fit runs.
+expect_rc 2 "$pneuma" sysid "$dir/missing.csv" --model parametric --out "$dir/fit/sub/p.yaml"
+test -d "$dir/fit/sub" || fail "sysid creates --out's folder: $(cat "$dir/err")"
 # Progress only on a terminal: a pipe gets the summary, no progress lines (and never "shard 0/1").
 expect_rc 0 "$pneuma" compare --problems chamber-sine --solvers boxddp --repeat 2 --out "$dir/c.jsonl"
 grep -q "ETA" "$dir/err" && fail "progress lines off a terminal: $(cat "$dir/err")"
