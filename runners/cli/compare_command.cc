@@ -74,8 +74,9 @@ void RunCompare(const CompareOptions& o) {
   if (entries.empty()) throw std::invalid_argument("the study has no entries (no solver supports any of its problems)");
   const RunSummary summary = RunStudy(spec, entries, run);
   for (const auto& w : summary.warnings) fmt::print(stderr, "compare: warning: {}\n", w);
-  fmt::print(stderr, "compare: {} entries in this shard, {} already in {}, {} run, {} not converged\n",
-             summary.total, summary.already, o.out, summary.ran, summary.failed);
+  fmt::print(stderr, "compare: {} entries{}, {} already in {}, {} run, {} not converged\n",
+             summary.total, run.shard_count > 1 ? " in this shard" : "", summary.already, o.out, summary.ran,
+             summary.failed);
 
   // Rank this study's lines (the file may hold other studies too).
   const std::string hash = StudyHash(spec);

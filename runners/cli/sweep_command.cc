@@ -88,8 +88,8 @@ void RunSweepCommand(const SweepOptions& o) {
   const auto entries = EnumerateSweep(spec);
   const RunSummary s = RunSweep(spec, entries, run);
   for (const auto& w : s.warnings) fmt::print(stderr, "sweep: warning: {}\n", w);
-  fmt::print("sweep: {} entries in this shard, {} already in {}, {} run, {} not converged\n", s.total, s.already,
-             o.out, s.ran, s.failed);
+  fmt::print("sweep: {} entries{}, {} already in {}, {} run, {} not converged\n", s.total,
+             run.shard_count > 1 ? " in this shard" : "", s.already, o.out, s.ran, s.failed);
   WriteWinnerFile(spec, rule, o.out);
   if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
 }

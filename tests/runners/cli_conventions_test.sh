@@ -55,6 +55,6 @@ test -d "$dir/fit/sub" || fail "sysid creates --out's folder: $(cat "$dir/err")"
 # Progress only on a terminal: a pipe gets the summary, no progress lines (and never "shard 0/1").
 expect_rc 0 "$pneuma" compare --problems chamber-sine --solvers boxddp --repeat 2 --out "$dir/c.jsonl"
 grep -q "ETA" "$dir/err" && fail "progress lines off a terminal: $(cat "$dir/err")"
-grep -q "shard 0/1" "$dir/err" && fail "an unsharded run names no shard: $(cat "$dir/err")"
+grep -q "shard" "$dir/err" && fail "an unsharded run names no shard: $(cat "$dir/err")"
 test -f "$dir/c.winner.json" || fail "compare writes <out stem>.winner.json"
 echo "cli conventions: ok"
