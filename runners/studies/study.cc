@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
@@ -12,6 +13,7 @@
 #include "pneuma/problems/build_problem.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/problems/registry.h"
+#include "pneuma/runners/studies/rank_rule.h"
 #include "pneuma/solvers/registry.h"
 
 namespace pneuma {
@@ -90,13 +92,22 @@ StudySpec ParseStudyYaml(const std::string& text, const std::string& path, const
   if (top.Strings("solvers", spec.solvers, "solver names"))
     for (const auto& s : spec.solvers) MakeSolverFor(top, s, "solvers");  // throws listing the valid names
   top.Integer("repeat", spec.repeat, 1, kMaxStudyRepeat);
-  top.String("rule", spec.rule, "best-cost or realtime:MS");
+  if (top.String("rule", spec.rule, "best-cost, realtime:MS, tracking or tracking-within:MS")) {
+    spec.rule_given = true;
+    try {
+      RankRule::Parse(spec.rule);
+    } catch (const std::invalid_argument& e) {
+      top.FailAt("rule", e.what());
+    }
+  }
+  if (top.Number("feasibility_tolerance", spec.feasibility_tolerance, yaml::Bound::kNonNegative))
+    if (!std::isfinite(spec.feasibility_tolerance)) top.FailAt("feasibility_tolerance", "expected a finite number >= 0");
   if (const auto settings = top.SubAnyKeys("settings", "solver names as keys ({solver: {key: value}})"))
     ReadSettings(*settings, spec);
   return spec;
 }
 
-std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<std::string>* skipped) {
+std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<SkippedPair>* skipped) {
   std::vector<StudyEntry> entries;
   for (size_t pi = 0; pi < spec.problems.size(); ++pi) {
     const Problem problem = BuildProblem(spec.problems[pi].config);
@@ -110,7 +121,7 @@ std::vector<StudyEntry> EnumerateEntries(const StudySpec& spec, std::vector<std:
           settings_text += k + "=" + v + ";";
         }
       if (auto why = solver->ExplainUnsupported(problem); !why.empty()) {
-        if (skipped) skipped->push_back(fmt::format("{}/{}: {}", spec.problems[pi].config.name, solver_name, why));
+        if (skipped) skipped->push_back({static_cast<int>(pi), solver_name, why});
         continue;
       }
       for (int r = 0; r < spec.repeat; ++r) {

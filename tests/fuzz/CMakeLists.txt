@@ -16,6 +16,7 @@
 add_library(pneuma_fuzz_targets STATIC
   fuzz_check.cc fuzz_wire.cc fuzz_problem_yaml.cc fuzz_study_yaml.cc fuzz_log_csv.cc fuzz_results_jsonl.cc
   ${PROJECT_SOURCE_DIR}/runners/studies/study.cc
+  ${PROJECT_SOURCE_DIR}/runners/studies/rank_rule.cc
   ${PROJECT_SOURCE_DIR}/runners/studies/result_reader.cc
   ${PROJECT_SOURCE_DIR}/runners/sysid/log_csv.cc)
 target_include_directories(pneuma_fuzz_targets PUBLIC ${PROJECT_SOURCE_DIR} ${PNEUMA_INCLUDE_ROOT})

@@ -78,7 +78,7 @@ def test_settings_reach_the_backend():
     p = pneuma.Problem.shipped("chamber-sine")
     r = pneuma.solve(p, "boxddp", settings={"max_iterations": 2})
     assert r.iterations == 2 and r.status == "max_iterations"
-    assert r.to_dict()["settings"]["max_iterations"] == "2"
+    assert r.to_dict()["settings"]["max_iterations"] == 2  # typed, as the CLI writes it
     with pytest.raises(ValueError, match="max_iterations"):
         pneuma.solve(p, "boxddp", settings={"max_iteration": 2})
     with pytest.raises(ValueError):

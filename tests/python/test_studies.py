@@ -22,7 +22,7 @@ def test_compare_dict_runs_every_entry_in_parallel():
     box = next(r for r in records if r["problem"] == "chamber-sine" and r["solver"] == "boxddp")
     direct = pneuma.solve(pneuma.Problem.shipped("chamber-sine"), "boxddp", settings={"max_iterations": 40})
     assert box["cost"] == pytest.approx(direct.cost, rel=1e-12)
-    assert box["settings"]["max_iterations"] == "40"
+    assert box["settings"]["max_iterations"] == 40
 
 
 def test_compare_takes_problem_objects_and_resumes(tmp_path):

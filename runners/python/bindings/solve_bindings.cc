@@ -7,6 +7,7 @@
 #include "bindings.h"
 #include "convert.h"
 #include "pneuma/runners/studies/result_io.h"
+#include "pneuma/runners/studies/winner.h"
 #include "pneuma/solvers/registry.h"
 
 namespace pneuma::py_bind {
@@ -202,6 +203,7 @@ result line `pneuma solve` prints, as a dict.
           solver->Setup(p);
           out->r = solver->Solve(p, have_warm ? &warm : nullptr);
           out->line = ResultToJson(p, *solver, out->r);
+          CompleteRecord(out->line, prob.config);  // as `pneuma solve` writes its line
         }
         out->N = p.N;
         out->nx = p.nx();

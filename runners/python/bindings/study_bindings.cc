@@ -43,8 +43,11 @@ py::dict RunCompare(StudySpec spec, const std::string& out, int jobs, bool progr
   if (spec.solvers.empty()) spec.solvers = SolverNames();
   RankRule::Parse(spec.rule);
   const RunOptions o = Options(out, jobs, progress);
-  std::vector<std::string> skipped;
-  const auto entries = EnumerateEntries(spec, &skipped);
+  std::vector<SkippedPair> pairs;
+  const auto entries = EnumerateEntries(spec, &pairs);
+  std::vector<std::string> skipped;  // "problem/solver: reason", as the CLI prints them
+  for (const SkippedPair& s : pairs)
+    skipped.push_back(spec.problems[s.problem].config.name + "/" + s.solver + ": " + s.reason);
   if (entries.empty()) throw py::value_error("the study has no entries (no solver supports any of its problems)");
   RunSummary s;
   {
