@@ -8,6 +8,7 @@
 // Eigen's nested AutoDiff does not support pow(); kernels use PowPos instead.
 #include <Eigen/Core>
 #include <cmath>
+#include <type_traits>
 #include <unsupported/Eigen/AutoDiff>
 
 namespace pneuma {
@@ -18,6 +19,11 @@ template <int N>
 using Dual2 = Eigen::AutoDiffScalar<Eigen::Matrix<Dual<N>, N, 1>>;
 
 inline double Value(double x) { return x; }
+
+/// The scalar of an expression mixing a parameter scalar S and a variable
+/// scalar U: the non-double one (both non-double must be the same type).
+template <class S, class U>
+using ScalarOf = std::conditional_t<std::is_same_v<S, double>, U, S>;
 template <class D>
 double Value(const Eigen::AutoDiffScalar<D>& x) {
   return Value(x.value());

@@ -4,10 +4,12 @@
 #include <stdexcept>
 
 #include "fmt/format.h"
+#include "pneuma/models/rk4.h"
 
 namespace pneuma {
 
-std::string ValveParams::Explain() const {
+template <>
+std::string ValveParamsT<double>::Explain() const {
   auto pos = [](double v) { return std::isfinite(v) && v > 0; };
   if (!pos(a_max)) return fmt::format("valve.a_max must be > 0 m^2 (got {})", a_max);
   if (!pos(a_leak)) return fmt::format("valve.a_leak must be > 0 m^2 (got {})", a_leak);
@@ -17,7 +19,8 @@ std::string ValveParams::Explain() const {
   return {};
 }
 
-std::string ThinPlateParams::Explain() const {
+template <>
+std::string ThinPlateParamsT<double>::Explain() const {
   if (auto why = gas.Explain(); !why.empty()) return why;
   if (auto why = valve.Explain(); !why.empty()) return why;
   if (!(std::isfinite(a_seal) && a_seal >= 0)) return fmt::format("a_seal must be >= 0 m^2 (got {})", a_seal);
@@ -28,10 +31,27 @@ std::string ThinPlateParams::Explain() const {
   return {};
 }
 
+ChamberGas ChamberGas::FromGas(const GasConstants& gas, double delta) {
+  ChamberGas g;
+  g.flow = FlowConstants::FromGas(gas, delta);
+  g.kappa = gas.kappa;
+  g.gain = gas.kappa * gas.SpecificGasConstant() * gas.T;
+  return g;
+}
+
+double ChamberStiffestRate(const ChamberGas& g, double area, double v) {
+  return g.gain / v * area * g.flow.alpha * g.flow.band_a1;
+}
+
+double ThinPlateRk4StableSubstep(const ThinPlateParams& params, double v_min) {
+  const ChamberGas g = ChamberGas::FromGas(params.gas, params.delta);
+  const double a_open = params.valve.a_max + params.valve.a_leak + params.a_seal;
+  return kRk4RealStabilityLimit / ChamberStiffestRate(g, a_open, v_min);
+}
+
 ThinPlateChamber::ThinPlateChamber(const ThinPlateParams& params) : params_(params) {
   if (auto why = params.Explain(); !why.empty()) throw std::invalid_argument(why);
-  flow_ = FlowConstants::FromGas(params.gas, params.delta);
-  gain_ = params.gas.kappa * params.gas.SpecificGasConstant() * params.gas.T;
+  gas_ = ChamberGas::FromGas(params.gas, params.delta);
 }
 
 }  // namespace pneuma

@@ -1,5 +1,8 @@
 #pragma once
-// Thin-plate chamber pressure dynamics (spec pneumatics.md section 4).
+// Thin-plate chamber pressure dynamics (spec pneumatics.md section 4): the
+// one home of the chamber pressure rate. The planner's dynamics, the
+// simulated rig and the identification all evaluate it through
+// ChamberPortFlows and ChamberPressureRate.
 #include <string>
 
 #include "pneuma/models/actuator_inputs.h"
@@ -9,14 +12,68 @@
 
 namespace pneuma {
 
-/// Parameters of one thin-plate chamber. SI units.
-struct ThinPlateParams {
-  GasConstants gas;
-  ValveParams valve;
-  double delta = 0.005;  ///< regularized band of the flow function [-]
-  double a_seal = 0.0;   ///< air-seal leak area to the room [m^2]; 0 for a sealed cylinder
+/// Parameters of one thin-plate chamber. SI units. S: the scalar.
+template <class S>
+struct ThinPlateParamsT {
+  GasConstantsT<S> gas;
+  ValveParamsT<S> valve;
+  S delta = S(0.005);  ///< regularized band of the flow function [-]
+  S a_seal = S(0.0);   ///< air-seal leak area to the room [m^2]; 0 for a sealed cylinder
+  /// Empty when valid, else what is wrong. Defined for double only.
   std::string Explain() const;
+  template <class U>
+  ThinPlateParamsT<U> Cast() const {
+    return {gas.template Cast<U>(), valve.template Cast<U>(), U(delta), U(a_seal)};
+  }
 };
+using ThinPlateParams = ThinPlateParamsT<double>;
+template <>
+std::string ThinPlateParamsT<double>::Explain() const;
+
+/// The gas terms of the chamber ODE, derived once from the gas constants.
+struct ChamberGas {
+  FlowConstants flow;
+  double gain = 0;   ///< kappa * R_s * T [J/kg]
+  double kappa = 0;  ///< [-]
+  /// Throws std::invalid_argument on invalid constants or band.
+  static ChamberGas FromGas(const GasConstants& gas, double delta);
+};
+
+/// Mass flows of one chamber [kg/s]: in through the supply port, out through the exhaust side.
+template <class T>
+struct PortFlows {
+  T supply, exhaust;
+};
+
+/// Section 4's m_dot terms: a_c phi(p_c, p) and a_out phi(p, p_r), a_out = a_r + a_seal.
+template <class T>
+PortFlows<T> ChamberPortFlows(const FlowConstants& f, const T& a_c, const T& a_out, const T& p, const T& p_c,
+                              const T& p_r) {
+  return {a_c * Flow(f, p_c, p), a_out * Flow(f, p, p_r)};
+}
+
+/// p_dot = kappa R_s T / v * m_dot - kappa (v_dot / v) p [Pa/s]; v [m^3] may carry derivatives (a fitted dead volume).
+template <class T, class V>
+T ChamberPressureRate(const ChamberGas& g, const T& m_dot, const T& p, const V& v, double v_dot) {
+  return (g.gain / v) * m_dot - (g.kappa * v_dot / v) * p;
+}
+
+/// The rate from the port areas: ChamberPortFlows then ChamberPressureRate.
+template <class T, class V>
+T ChamberPressureRateFromAreas(const ChamberGas& g, const T& a_c, const T& a_out, const T& p, const V& v,
+                               double v_dot, const T& p_c, const T& p_r) {
+  const PortFlows<T> q = ChamberPortFlows(g.flow, a_c, a_out, p, p_c, p_r);
+  return ChamberPressureRate(g, T(q.supply - q.exhaust), p, v, v_dot);
+}
+
+/// The stiffest local rate of the chamber ODE [1/s]: a port of `area` [m^2]
+/// open into volume v [m^3] at equal pressures, where the regularized flow is
+/// steepest (slope alpha * a1). Its inverse is the chamber's shortest time constant.
+double ChamberStiffestRate(const ChamberGas& g, double area, double v);
+
+/// Largest RK4 substep [s] inside RK4's stability region for this chamber,
+/// every port fully open (a_max + a_leak + a_seal) into the smallest volume v_min [m^3].
+double ThinPlateRk4StableSubstep(const ThinPlateParams& params, double v_min);
 
 /// The chamber ODE p_dot = f(p, u; v, v_dot, p_c, p_r). Const after construction.
 class ThinPlateChamber {
@@ -24,26 +81,28 @@ class ThinPlateChamber {
   explicit ThinPlateChamber(const ThinPlateParams& params);  // throws on invalid params
 
   const ThinPlateParams& params() const { return params_; }
-  const FlowConstants& flow() const { return flow_; }
+  const FlowConstants& flow() const { return gas_.flow; }
+  const ChamberGas& gas() const { return gas_; }
 
   /// Net mass flow into the chamber [kg/s] at pressure p [Pa], command u [V].
   template <class T>
   T NetMassFlow(const T& p, const T& u, const ActuatorInputs& in) const {
-    const T pc(in.p_c), pr(in.p_r);
-    return SupplyArea(params_.valve, u) * Flow(flow_, pc, p) -
-           (ExhaustArea(params_.valve, u) + params_.a_seal) * Flow(flow_, p, pr);
+    const PortFlows<T> q = ChamberPortFlows(gas_.flow, T(SupplyArea(params_.valve, u)),
+                                            T(ExhaustArea(params_.valve, u) + params_.a_seal), p, T(in.p_c), T(in.p_r));
+    return q.supply - q.exhaust;
   }
 
-  /// Pressure rate [Pa/s].
+  /// Pressure rate [Pa/s] at pressure p [Pa], command u [V].
   template <class T>
   T PressureRate(const T& p, const T& u, const ActuatorInputs& in) const {
-    return (gain_ / in.v) * NetMassFlow(p, u, in) - (params_.gas.kappa * in.v_dot / in.v) * p;
+    return ChamberPressureRateFromAreas(gas_, T(SupplyArea(params_.valve, u)),
+                                        T(ExhaustArea(params_.valve, u) + params_.a_seal), p, in.v, in.v_dot,
+                                        T(in.p_c), T(in.p_r));
   }
 
  private:
   ThinPlateParams params_;
-  FlowConstants flow_;
-  double gain_;  // kappa * R_s * T
+  ChamberGas gas_;
 };
 
 }  // namespace pneuma

@@ -6,7 +6,8 @@
 
 namespace pneuma {
 
-std::string JointParams::Explain() const {
+template <>
+std::string JointParamsT<double>::Explain() const {
   auto pos = [](double v) { return std::isfinite(v) && v > 0; };
   if (!pos(area)) return fmt::format("joint.area must be > 0 m^2 (got {})", area);
   if (!pos(r_p)) return fmt::format("joint.r_p must be > 0 m (got {})", r_p);

@@ -7,18 +7,27 @@
 
 namespace pneuma {
 
-/// Geometry and load of the joint. SI units.
-struct JointParams {
-  double area = 6.8e-5;      ///< piston area A [m^2]
-  double r_p = 0.01;         ///< pulley radius [m]
-  double l_mid = 18.75e-3;   ///< chamber length at th = 0 [m]
-  double v_dead = 2.0e-6;    ///< dead volume per chamber [m^3]
-  double inertia = 5e-4;     ///< I [kg m^2]
-  double b_j = 0.01;         ///< viscous damping [N m s/rad]
-  double k_j = 0.05;         ///< spring stiffness [N m/rad]
-  double th_max = 0.5;       ///< |th| limit [rad]
+/// Geometry and load of the joint. SI units. S: the scalar.
+template <class S>
+struct JointParamsT {
+  S area = S(6.8e-5);      ///< piston area A [m^2]
+  S r_p = S(0.01);         ///< pulley radius [m]
+  S l_mid = S(18.75e-3);   ///< chamber length at th = 0 [m]
+  S v_dead = S(2.0e-6);    ///< dead volume per chamber [m^3]
+  S inertia = S(5e-4);     ///< I [kg m^2]
+  S b_j = S(0.01);         ///< viscous damping [N m s/rad]
+  S k_j = S(0.05);         ///< spring stiffness [N m/rad]
+  S th_max = S(0.5);       ///< |th| limit [rad]
+  /// Empty when valid, else what is wrong. Defined for double only.
   std::string Explain() const;
+  template <class U>
+  JointParamsT<U> Cast() const {
+    return {U(area), U(r_p), U(l_mid), U(v_dead), U(inertia), U(b_j), U(k_j), U(th_max)};
+  }
 };
+using JointParams = JointParamsT<double>;
+template <>
+std::string JointParamsT<double>::Explain() const;
 
 /// Number of continuous states: th, th_dot, p1, p2 (pressures in MPa).
 inline constexpr int kJointContinuousStates = 4;

@@ -6,7 +6,8 @@
 
 namespace pneuma {
 
-std::string ParametricParams::Explain(double u_min, double u_max) const {
+template <>
+std::string ParametricParamsT<double>::Explain(double u_min, double u_max) const {
   const double all[] = {c2, c3, c4, c5, c6, c7, c8, c9, cg};
   for (double v : all)
     if (!std::isfinite(v)) return "params: every constant must be finite";

@@ -11,19 +11,28 @@
 namespace pneuma {
 
 /// Fitted constants. Defaults: volume-locked 5 cm^3 chamber (spec table, section 5).
-struct ParametricParams {
-  double c2 = -0.0330;   ///< command offset of the centred command [V]
-  double c3 = 15.210;    ///< steady-state shape, linear [1/V]
-  double c4 = 1715.8;    ///< steady-state shape, cubic [1/V^3]
-  double c5 = 0.0;       ///< volume-rate term [s/cm^3 per (1/s)], i.e. [1/cm^3]
-  double c6 = 0.0;       ///< volume lag term [1/cm^3]
-  double c7 = 55.233;    ///< rate magnitude [1/(s V)]
-  double c8 = 0.19238;   ///< rate asymmetry [-]
-  double c9 = 3.2193;    ///< rate at the centred zero [1/s]
-  double cg = 0.08124;   ///< smoothing of |ut| [V]
-  /// Empty when valid over the command range [u_min, u_max], else why not.
+/// S: the scalar (an AD type when the constants are fitted).
+template <class S>
+struct ParametricParamsT {
+  S c2 = S(-0.0330);   ///< command offset of the centred command [V]
+  S c3 = S(15.210);    ///< steady-state shape, linear [1/V]
+  S c4 = S(1715.8);    ///< steady-state shape, cubic [1/V^3]
+  S c5 = S(0.0);       ///< volume-rate term [s/cm^3 per (1/s)], i.e. [1/cm^3]
+  S c6 = S(0.0);       ///< volume lag term [1/cm^3]
+  S c7 = S(55.233);    ///< rate magnitude [1/(s V)]
+  S c8 = S(0.19238);   ///< rate asymmetry [-]
+  S c9 = S(3.2193);    ///< rate at the centred zero [1/s]
+  S cg = S(0.08124);   ///< smoothing of |ut| [V]
+  /// Empty when valid over the command range [u_min, u_max], else why not. Defined for double only.
   std::string Explain(double u_min = -5.0, double u_max = 5.0) const;
+  template <class U>
+  ParametricParamsT<U> Cast() const {
+    return {U(c2), U(c3), U(c4), U(c5), U(c6), U(c7), U(c8), U(c9), U(cg)};
+  }
 };
+using ParametricParams = ParametricParamsT<double>;
+template <>
+std::string ParametricParamsT<double>::Explain(double u_min, double u_max) const;
 
 namespace parametric_detail {
 template <class T>
@@ -34,16 +43,16 @@ T SmoothSign(const T& z) {  // sig(z) = z / sqrt(1 + z^2)
 }  // namespace parametric_detail
 
 /// s(u): steady-state pressure, in the unit of p_c and p_r.
-template <class T>
-T SteadyPressure(const ParametricParams& c, const T& u, double p_c, double p_r) {
+template <class U, class S, class T = ScalarOf<S, U>>
+T SteadyPressure(const ParametricParamsT<S>& c, const U& u, double p_c, double p_r) {
   const T ut = u - c.c2;
   const double c_b = 0.5 * (p_c + p_r), c_s = 0.5 * (p_c - p_r);
   return c_b + c_s * parametric_detail::SmoothSign<T>(T(c.c3 * ut + c.c4 * ut * ut * ut));
 }
 
 /// r(u): relaxation rate [1/s]; positive for valid parameters.
-template <class T>
-T RelaxationRate(const ParametricParams& c, const T& u) {
+template <class U, class S, class T = ScalarOf<S, U>>
+T RelaxationRate(const ParametricParamsT<S>& c, const U& u) {
   using std::sqrt;
   const T ut = u - c.c2;
   const T sabs = sqrt(ut * ut + c.cg * c.cg) - c.cg;
@@ -67,12 +76,13 @@ struct ParametricStepParts {
 
 /// decay and forced of the exact zero-order-hold step over dt [s]. Apart,
 /// derivatives need only seed u (d p_next / d p = decay).
-template <class T>
-ParametricStepParts<T> ParametricExactStepParts(const ParametricParams& c, const T& u, const ActuatorInputs& in,
+/// S: the constants' scalar, U: the command's; with both double-free they must agree.
+template <class U, class S, class T = ScalarOf<S, U>>
+ParametricStepParts<T> ParametricExactStepParts(const ParametricParamsT<S>& c, const U& u, const ActuatorInputs& in,
                                                 double p_c, double p_r, double dt) {
   using std::exp;
   const double v_cm3 = in.v * 1e6, vdot_cm3 = in.v_dot * 1e6;
-  const double tau = 1.0 + c.c6 * v_cm3;
+  const S tau = 1.0 + c.c6 * v_cm3;
   const T r = RelaxationRate(c, u);
   const T lam = (r - c.c5 * vdot_cm3) / tau;
   const T x = lam * dt;
@@ -88,10 +98,10 @@ ParametricStepParts<T> ParametricExactStepParts(const ParametricParams& c, const
 }
 
 /// Exact zero-order-hold step over dt [s]: stable for any dt when the rate is positive.
-template <class T>
-T ParametricExactStep(const ParametricParams& c, const T& p, const T& u, const ActuatorInputs& in,
+template <class P, class U, class S, class T = ScalarOf<S, ScalarOf<P, U>>>
+T ParametricExactStep(const ParametricParamsT<S>& c, const P& p, const U& u, const ActuatorInputs& in,
                       double p_c, double p_r, double dt) {
-  const ParametricStepParts<T> s = ParametricExactStepParts(c, u, in, p_c, p_r, dt);
+  const ParametricStepParts<ScalarOf<S, U>> s = ParametricExactStepParts(c, u, in, p_c, p_r, dt);
   return p * s.decay + s.forced;
 }
 

@@ -7,7 +7,8 @@
 
 namespace pneuma {
 
-std::string GasConstants::Explain() const {
+template <>
+std::string GasConstantsT<double>::Explain() const {
   auto bad = [](double v) { return !(std::isfinite(v) && v > 0); };
   if (bad(kappa) || kappa <= 1.0) return fmt::format("gas.kappa must be > 1 (got {})", kappa);
   if (bad(R)) return fmt::format("gas.R must be > 0 (got {})", R);
