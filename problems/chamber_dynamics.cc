@@ -4,6 +4,7 @@
 
 #include "pneuma/models/autodiff.h"
 #include "pneuma/models/cvodes_chamber.h"
+#include "pneuma/models/rk4.h"
 #include "pneuma/models/tangent.h"
 
 namespace pneuma {
@@ -115,16 +116,7 @@ class ThinPlateRk4 final : public ChamberMap<ThinPlateRk4> {
   }
   template <class T>
   T PressureAt(const T& p0, const T& u, const StageView& s) const {
-    const double h = s.dt / n_;
-    T p = p0;
-    for (int i = 0; i < n_; ++i) {
-      const T k1 = RateAt(p, u, s);
-      const T k2 = RateAt(T(p + 0.5 * h * k1), u, s);
-      const T k3 = RateAt(T(p + 0.5 * h * k2), u, s);
-      const T k4 = RateAt(T(p + h * k3), u, s);
-      p = p + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
-    return p;
+    return Rk4Substeps([&](const T& p) { return RateAt(p, u, s); }, p0, s.dt / n_, n_);
   }
 
  private:
@@ -198,18 +190,10 @@ class JointMap final : public Dynamics {
   template <class T>
   void Advance(const T* z, const StageView& s, T* xn) const {
     const double pc = s.exo[0].p_c / kPaPerMPa, pr = s.exo[0].p_r / kPaPerMPa, h = s.dt / n_;
-    T x[4] = {z[0], z[1], z[2], z[3]}, k1[4], k2[4], k3[4], k4[4], tmp[4];
+    T x[4] = {z[0], z[1], z[2], z[3]};
     const T* u = z + 4;
-    for (int step = 0; step < n_; ++step) {
-      JointRate(j_, c_, x, u, pc, pr, k1);
-      for (int i = 0; i < 4; ++i) tmp[i] = x[i] + 0.5 * h * k1[i];
-      JointRate(j_, c_, tmp, u, pc, pr, k2);
-      for (int i = 0; i < 4; ++i) tmp[i] = x[i] + 0.5 * h * k2[i];
-      JointRate(j_, c_, tmp, u, pc, pr, k3);
-      for (int i = 0; i < 4; ++i) tmp[i] = x[i] + h * k3[i];
-      JointRate(j_, c_, tmp, u, pc, pr, k4);
-      for (int i = 0; i < 4; ++i) x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    for (int step = 0; step < n_; ++step)
+      Rk4Step<4>([&](const T* a, T* d) { JointRate(j_, c_, a, u, pc, pr, d); }, x, h);
     for (int i = 0; i < 4; ++i) xn[i] = x[i];
   }
 

@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "pneuma/models/autodiff.h"
+#include "pneuma/models/chamber.h"
+#include "pneuma/models/rk4.h"
 #include "pneuma/models/thin_plate.h"
 #include "pneuma/models/valve.h"
 
@@ -109,9 +111,7 @@ struct SimRig::Impl {
   int nx = 0;       // states
   bool reservoir = false;
   int ic = -1;      // compressor state index
-  FlowConstants flow;
-  double gain = 0;  // kappa R_s T [J/kg]
-  double kappa = 1.4;
+  ChamberGas chamber;  // flow constants, kappa R_s T, kappa
   double a_seal = 0;
   double v_tube = 0, v_chamber = 0, v_base = 0;  // [m^3]
   double area = 0, r_p = 0, l_mid = 0;
@@ -186,9 +186,9 @@ struct SimRig::Impl {
     v_dot = sign * area * r_p * s[ij + 1];
   }
   template <class T>
-  void Flows(const T& p, const T& spool, const T& ps, T& qs, T& qe) const {
-    qs = SupplyArea(cfg.valve, spool) * Flow(flow, ps, p);
-    qe = (ExhaustArea(cfg.valve, spool) + a_seal) * Flow(flow, p, T(cfg.p_room));
+  PortFlows<T> Flows(const T& p, const T& spool, const T& ps) const {
+    return ChamberPortFlows(chamber.flow, T(SupplyArea(cfg.valve, spool)), T(ExhaustArea(cfg.valve, spool) + a_seal), p,
+                            ps, T(cfg.p_room));
   }
   double StopTorque(double th, double om, double* dth, double* dom) const {
     double over = 0.0;
@@ -244,9 +244,7 @@ SimRig::Impl::Impl(const RigConfig& config)
   nx = 4 * n + 2 * nj + (reservoir ? 1 : 0);
   ic = reservoir ? 4 * n + 2 * nj : -1;
 
-  flow = FlowConstants::FromGas(cfg.gas, cfg.delta);
-  kappa = cfg.gas.kappa;
-  gain = kappa * cfg.gas.SpecificGasConstant() * cfg.gas.T;
+  chamber = ChamberGas::FromGas(cfg.gas, cfg.delta);
   a_seal = mode == RigMode::kHand ? cfg.muscle_a_seal : 0.0;
   v_tube = cfg.TubeVolumeM3();
   v_chamber = cfg.chamber_volume;
@@ -444,9 +442,9 @@ bool SimRig::Impl::Rhs(const double* s, double* f) const {
     double v, vd;
     Volume(i, s, v, vd);
     if (!(p > 0) || !(v > 0)) return false;
-    double qs, qe;
-    Flows(p, s[b + 1], ps, qs, qe);
-    f[b] = gain * (qs - qe) / v - kappa * (vd / v) * p;
+    const PortFlows<double> q = Flows(p, s[b + 1], ps);
+    const double qs = q.supply;
+    f[b] = ChamberPressureRate(chamber, q.supply - q.exhaust, p, v, vd);
     f[b + 1] = s[b + 2];
     f[b + 2] = wn2 * (target[i] - s[b + 1]) - two_zeta_wn * s[b + 2];
     f[b + 3] = wc * (p - s[b + 3]);
@@ -476,18 +474,18 @@ void SimRig::Impl::JacobianValues(const double* s, double* val) const {
     const double p = s[b];
     double v, vd;
     Volume(i, s, v, vd);
-    Dual<3> qs, qe;
-    Flows(SeedDual<3>(p, 0), SeedDual<3>(s[b + 1], 1), SeedDual<3>(ps, 2), qs, qe);
-    const Dual<3> m = qs - qe;
-    const double pdot = gain * m.value() / v - kappa * (vd / v) * p;
-    val[j_pp[i]] = gain * m.derivatives()(0) / v - kappa * vd / v;
-    val[j_ps[i]] = gain * m.derivatives()(1) / v;
-    if (reservoir) val[j_pc[i]] = gain * m.derivatives()(2) / v;
+    const PortFlows<Dual<3>> q = Flows(SeedDual<3>(p, 0), SeedDual<3>(s[b + 1], 1), SeedDual<3>(ps, 2));
+    const Dual<3>& qs = q.supply;
+    const Dual<3> rate = ChamberPressureRate(chamber, Dual<3>(q.supply - q.exhaust), SeedDual<3>(p, 0), v, vd);
+    const double pdot = rate.value();
+    val[j_pp[i]] = rate.derivatives()(0);
+    val[j_ps[i]] = rate.derivatives()(1);
+    if (reservoir) val[j_pc[i]] = rate.derivatives()(2);
     if (mode == RigMode::kHand) {
       const double sign = (i % 2 == 0) ? 1.0 : -1.0;
       const double dv_dth = sign * area * r_p;  // also d v_dot / d th_dot
       val[j_pth[i]] = (-pdot / v) * dv_dth;
-      val[j_pom[i]] = (-kappa * p / v) * dv_dth;
+      val[j_pom[i]] = (-chamber.kappa * p / v) * dv_dth;
     }
     val[j_ss[i]] = 0.0;
     val[j_ssd[i]] = 1.0;
@@ -532,16 +530,10 @@ bool SimRig::Impl::IntegrateSegment(double len) {
 bool SimRig::Impl::Rk4Segment(double len) {
   const int steps = std::max(1, static_cast<int>(std::ceil(cfg.rk4_substeps * (len / dt) - 1e-9)));
   const double h = len / steps;
-  for (int step = 0; step < steps; ++step) {
-    if (!Rhs(x, k1.data())) return false;
-    for (int k = 0; k < nx; ++k) xt[k] = x[k] + 0.5 * h * k1[k];
-    if (!Rhs(xt.data(), k2.data())) return false;
-    for (int k = 0; k < nx; ++k) xt[k] = x[k] + 0.5 * h * k2[k];
-    if (!Rhs(xt.data(), k3.data())) return false;
-    for (int k = 0; k < nx; ++k) xt[k] = x[k] + h * k3[k];
-    if (!Rhs(xt.data(), k4.data())) return false;
-    for (int k = 0; k < nx; ++k) x[k] += h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]);
-  }
+  const Rk4Scratch<double> w{k1.data(), k2.data(), k3.data(), k4.data(), xt.data()};
+  const auto rate = [this](double, const double* s, double* f) { return Rhs(s, f); };
+  for (int step = 0; step < steps; ++step)
+    if (!Rk4StepTimed(rate, nx, x, h, w)) return false;
   last_steps += steps;
   return true;
 }

@@ -24,19 +24,6 @@ constexpr double kUpper[kN] = {1.0, 1e3, 1e6, 10.0, 10.0, 1e4, 0.99, 1e4, 2.0};
 constexpr double kScale[kN] = {0.05, 10.0, 1000.0, 0.1, 0.1, 50.0, 0.2, 3.0, 0.08};
 
 Consts ToArray(const ParametricParams& p) { return {p.c2, p.c3, p.c4, p.c5, p.c6, p.c7, p.c8, p.c9, p.cg}; }
-ParametricParams FromArray(const Consts& c) {
-  ParametricParams p;
-  p.c2 = c[kC2];
-  p.c3 = c[kC3];
-  p.c4 = c[kC4];
-  p.c5 = c[kC5];
-  p.c6 = c[kC6];
-  p.c7 = c[kC7];
-  p.c8 = c[kC8];
-  p.c9 = c[kC9];
-  p.cg = c[kCg];
-  return p;
-}
 
 /// Which constants a stage searches; with `margin`, the c9 slot holds d.
 struct Parametrization {
@@ -81,13 +68,10 @@ struct StaticResiduals {
   std::size_t count() const { return rows.size(); }
   template <class T>
   void Eval(const std::array<T, kN>& c, T* out) const {
-    using std::sqrt;
+    const ParametricParamsT<T> params = ParametricParamsOf(c);
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
-      const T ut = r.u - c[kC2];
-      const T z = c[kC3] * ut + c[kC4] * ut * ut * ut;
-      const T s = 0.5 * (r.p_c + r.p_r) + 0.5 * (r.p_c - r.p_r) * (z / sqrt(1.0 + z * z));
-      out[i] = (s - r.p) * 1e-3;
+      out[i] = (SteadyPressure(params, r.u, r.p_c, r.p_r) - r.p) * 1e-3;
     }
   }
 };
@@ -99,13 +83,14 @@ struct WindowResiduals {
   std::size_t count() const { return total; }
   template <class T>
   void Eval(const std::array<T, kN>& c, T* out) const {
+    const ParametricParamsT<T> params = ParametricParamsOf(c);
     std::size_t i = 0;
     for (const Window& w : windows) {
       const SysidLog& L = *w.log;
       T p(L.p[w.start]);
       for (int j = 0; j < w.steps; ++j) {
         const std::size_t k = w.start + static_cast<std::size_t>(j);
-        p = ParametricStepInParams<T>(c.data(), p, L.u[k], L.v[k], L.v_dot[k], L.p_c[k], L.p_r[k], L.t[k + 1] - L.t[k]);
+        p = ParametricFitStep(params, p, L, k);
         out[i++] = (p - L.p[k + 1]) * 1e-3;
       }
     }
@@ -190,11 +175,7 @@ FitStage RunStage(const std::string& name, const R& res, const Parametrization& 
 }  // namespace
 
 StepPredictor ParametricPredictor(const ParametricParams& params) {
-  const Consts c = ToArray(params);
-  return [c](const SysidLog& L, std::size_t k, double p) {
-    return ParametricStepInParams<double>(c.data(), p, L.u[k], L.v[k], L.v_dot[k], L.p_c[k], L.p_r[k],
-                                          L.t[k + 1] - L.t[k]);
-  };
+  return [params](const SysidLog& L, std::size_t k, double p) { return ParametricFitStep(params, p, L, k); };
 }
 
 ParametricFit FitParametric(const std::vector<FitLog>& logs, const ParametricFitSettings& s) {
@@ -329,7 +310,7 @@ ParametricFit FitParametric(const std::vector<FitLog>& logs, const ParametricFit
                "determined only up to a nearly free common scale, which the predictions hardly notice)";
       fit.notes.push_back(why);
     }
-  fit.params = FromArray(c);
+  fit.params = ParametricParamsOf(c);
   if (auto why = fit.params.Explain(); !why.empty()) fit.notes.push_back("warning: fitted constants: " + why);
   return fit;
 }

@@ -15,6 +15,7 @@
 //   on the same multi-step error.
 // Volume-locked data cannot determine c5 (v_dot = 0) or c6 (tau = 1 + c6 v
 // with v fixed only rescales r): they stay at their starting values (0).
+#include <array>
 #include <string>
 #include <vector>
 
@@ -49,30 +50,19 @@ ParametricFit FitParametric(const std::vector<FitLog>& logs, const ParametricFit
 /// One-step map of the parametric model (its exact ZOH step, Pa).
 StepPredictor ParametricPredictor(const ParametricParams& params);
 
-/// The step with every constant as the scalar type (for derivatives in the
-/// constants): the same equations as ParametricExactStep. c = {c2, c3, c4,
-/// c5, c6, c7, c8, c9, cg}.
+/// The constants in the fit's order {c2, c3, c4, c5, c6, c7, c8, c9, cg} as
+/// the models' parameter struct, so the fit's residuals call the models' own
+/// ParametricExactStep and SteadyPressure with the constants as T.
 template <class T>
-T ParametricStepInParams(const T* c, const T& p, double u, double v, double v_dot, double p_c, double p_r,
-                         double dt) {
-  using std::exp;
-  using std::sqrt;
-  const double v_cm3 = v * 1e6, vdot_cm3 = v_dot * 1e6;
-  const T tau = 1.0 + c[4] * v_cm3;
-  const T ut = u - c[0];
-  const T z = c[1] * ut + c[2] * ut * ut * ut;
-  const T s = 0.5 * (p_c + p_r) + 0.5 * (p_c - p_r) * (z / sqrt(1.0 + z * z));
-  const T sabs = sqrt(ut * ut + c[8] * c[8]) - c[8];
-  const T r = c[5] * (sabs + c[6] * ut) + c[7];
-  const T lam = (r - c[3] * vdot_cm3) / tau;
-  const T x = lam * dt;
-  T gain;
-  if (std::abs(Value(x)) > 1e-5) {
-    gain = (1.0 - exp(-x)) / lam;
-  } else {
-    gain = dt * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)));
-  }
-  return p * exp(-x) + s * r / tau * gain;
+ParametricParamsT<T> ParametricParamsOf(const std::array<T, 9>& c) {
+  return {c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]};
+}
+
+/// Row k of L to row k + 1 [Pa]: the models' exact step, constants as T.
+template <class T>
+T ParametricFitStep(const ParametricParamsT<T>& c, const T& p, const SysidLog& L, std::size_t k) {
+  const ActuatorInputs in{L.v[k], L.v_dot[k], L.p_c[k], L.p_r[k]};
+  return ParametricExactStep(c, p, L.u[k], in, L.p_c[k], L.p_r[k], L.t[k + 1] - L.t[k]);
 }
 
 }  // namespace pneuma::sysid

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "pneuma/models/autodiff.h"
+#include "pneuma/models/rk4.h"
 #include "pneuma/models/thin_plate.h"
 
 namespace pneuma::sysid {
@@ -18,63 +19,23 @@ namespace {
 constexpr double kMinArea = 1e-14, kMaxArea = 1e-4;  // bounds of the stage-A areas [m^2]
 constexpr double kStiffArea = 1.5e-6;  // port area [m^2] the stage-A integrator must stay stable for
 
-/// The chamber ODE with the areas and the dead volume as the scalar type.
-struct Ode {
-  FlowConstants flow;
-  double gain = 0;   // kappa R_s T
-  double kappa = 0;
-
-  explicit Ode(const ThinPlateFitSettings& s)
-      : flow(FlowConstants::FromGas(s.gas, s.delta)),
-        gain(s.gas.kappa * s.gas.SpecificGasConstant() * s.gas.T),
-        kappa(s.gas.kappa) {}
-
-  template <class T>
-  T Rate(const T& p, const T& a_c, const T& a_out, const T& vol, double v_dot, double p_c, double p_r) const {
-    return (gain / vol) * (a_c * Flow(flow, T(p_c), p) - a_out * Flow(flow, p, T(p_r))) - (kappa * v_dot) * p / vol;
-  }
-
-  /// RK4 over row k of L, areas held, `n` substeps.
-  template <class T>
-  T Step(const SysidLog& L, std::size_t k, const T& p0, const T& a_c, const T& a_out, const T& v_dead, int n) const {
-    const double dt = L.t[k + 1] - L.t[k], h = dt / n;
-    const T vol = L.v[k] + v_dead;
-    const double vd = L.v_dot[k], pc = L.p_c[k], pr = L.p_r[k];
-    T p = p0;
-    for (int i = 0; i < n; ++i) {
-      const T k1 = Rate(p, a_c, a_out, vol, vd, pc, pr);
-      const T k2 = Rate(T(p + (0.5 * h) * k1), a_c, a_out, vol, vd, pc, pr);
-      const T k3 = Rate(T(p + (0.5 * h) * k2), a_c, a_out, vol, vd, pc, pr);
-      const T k4 = Rate(T(p + h * k3), a_c, a_out, vol, vd, pc, pr);
-      p = p + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
-    return p;
-  }
-};
-
 /// RK4 substeps per sample of L: none longer than max_substep_s, nor than
 /// 2 / lambda_max, the stiffest local rate of the ODE (port area a_ref [m^2]
 /// fully open into the smallest logged volume, slope alpha*a1 of the
 /// regularized flow at equal pressures); RK4 is stable up to h*lambda = 2.78.
-int Substeps(const SysidLog& L, double max_substep_s, const Ode& ode, double a_ref, double v_dead) {
+int Substeps(const SysidLog& L, double max_substep_s, const ThinPlateOde& ode, double a_ref, double v_dead) {
   double v_min = L.v[0];
   for (double v : L.v) v_min = std::min(v_min, v);
   v_min = std::max(v_min + v_dead, 1e-9);
-  const double lambda_max = ode.gain / v_min * a_ref * ode.flow.alpha * ode.flow.band_a1;
+  const double lambda_max = ChamberStiffestRate(ode.gas, a_ref, v_min);
   const double h = std::min(max_substep_s, 2.0 / std::max(lambda_max, 1e-9));
   return std::max(1, static_cast<int>(std::ceil(L.MedianInterval() / h - 1e-9)));
 }
 
-/// Gompertz areas with the shape constants as T (valve.h, b = 1).
+/// The valve with the fitted shape constants as T (b = 1, a_leak held).
 template <class T>
-T GompertzSupply(const T& a_max, const T& k, const T& u0, double a_leak, double u) {
-  using std::exp;
-  return a_leak + a_max * exp(-exp(-k * (u - u0)));
-}
-template <class T>
-T GompertzExhaust(const T& a_max, const T& k, const T& u0, double a_leak, double u) {
-  using std::exp;
-  return a_leak + a_max * exp(-exp(k * (u + u0)));
+ValveParamsT<T> FittedValve(const T& a_max, const T& k, const T& u0, double a_leak) {
+  return {a_max, T(a_leak), T(1.0), k, u0};
 }
 
 // ---- stage A ------------------------------------------------------------------
@@ -106,7 +67,7 @@ void FindHolds(const SysidLog& L, std::size_t end, std::size_t min_steps, std::m
 
 /// Output error over the holds, parameters (ln a_c, ln a_out) [kPa].
 struct AreaResiduals {
-  const Ode* ode;
+  const ThinPlateOde* ode;
   const std::vector<Hold>* holds;
   double v_dead;
   std::vector<int> substeps;  // per hold
@@ -129,7 +90,7 @@ struct AreaResiduals {
 };
 
 /// Equation-error start: p_dot v / gain + kappa v_dot p / gain = a_c phi_c - a_out phi_r, linear in the areas.
-std::pair<double, double> EquationErrorStart(const Ode& ode, const std::vector<Hold>& holds, double v_dead) {
+std::pair<double, double> EquationErrorStart(const ThinPlateOde& ode, const std::vector<Hold>& holds, double v_dead) {
   Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
   Eigen::Vector2d b = Eigen::Vector2d::Zero();
   for (const Hold& H : holds) {
@@ -137,8 +98,10 @@ std::pair<double, double> EquationErrorStart(const Ode& ode, const std::vector<H
     for (std::size_t j = 0; j < H.steps; ++j) {
       const std::size_t k = H.start + j;
       const double dt = L.t[k + 1] - L.t[k], pm = 0.5 * (L.p[k] + L.p[k + 1]), vol = L.v[k] + v_dead;
-      const double y = ((L.p[k + 1] - L.p[k]) / dt + ode.kappa * L.v_dot[k] * pm / vol) * vol / ode.gain;
-      const Eigen::Vector2d x(Flow(ode.flow, L.p_c[k], pm), -Flow(ode.flow, pm, L.p_r[k]));
+      const double y = ((L.p[k + 1] - L.p[k]) / dt + ode.gas.kappa * L.v_dot[k] * pm / vol) * vol / ode.gas.gain;
+      // The rate is linear in the areas: m_dot = a_c x_0 + a_out x_1, with the same port flows as the ODE.
+      const PortFlows<double> unit = ChamberPortFlows(ode.gas.flow, 1.0, 1.0, pm, L.p_c[k], L.p_r[k]);
+      const Eigen::Vector2d x(unit.supply, -unit.exhaust);
       A += x * x.transpose();
       b += x * y;
     }
@@ -160,7 +123,7 @@ std::pair<double, double> EquationErrorStart(const Ode& ode, const std::vector<H
   return {std::clamp(std::isfinite(ac) ? ac : 1e-9, 1e-12, 1e-5), std::clamp(std::isfinite(ao) ? ao : 1e-9, 1e-12, 1e-5)};
 }
 
-AreaEstimate FitLevel(const Ode& ode, double u, const std::vector<Hold>& holds, const ThinPlateFitSettings& s) {
+AreaEstimate FitLevel(const ThinPlateOde& ode, double u, const std::vector<Hold>& holds, const ThinPlateFitSettings& s) {
   AreaResiduals res{&ode, &holds, s.dead_volume, {}, 0};
   for (const Hold& H : holds) {
     res.substeps.push_back(Substeps(*H.log, s.max_substep_s, ode, kStiffArea, s.dead_volume));
@@ -206,6 +169,8 @@ AreaEstimate FitLevel(const Ode& ode, double u, const std::vector<Hold>& holds, 
   a.holds = static_cast<int>(holds.size());
   a.residuals = res.total;
   a.rms_kpa = std::sqrt(out.residuals.squaredNorm() / std::max<double>(1.0, static_cast<double>(res.total)));
+  a.initial_rms_kpa = std::sqrt(2.0 * out.initial_cost / std::max<double>(1.0, static_cast<double>(res.total)));
+  a.status = out.status;
   a.converged = out.converged;
   return a;
 }
@@ -246,15 +211,15 @@ struct GompertzResiduals {
     const T a_seal = seal ? T(exp(c[kLnSeal])) : T(0.0);
     for (std::size_t i = 0; i < points.size(); ++i) {
       const Point& q = points[i];
-      const T a = q.supply ? GompertzSupply(a_max, c[kK], c[kU0], a_leak, q.u)
-                           : T(GompertzExhaust(a_max, c[kK], c[kU0], a_leak, q.u) + a_seal);
+      const ValveParamsT<T> valve = FittedValve(a_max, c[kK], c[kU0], a_leak);
+      const T a = q.supply ? SupplyArea(valve, q.u) : T(ExhaustArea(valve, q.u) + a_seal);
       out[i] = (log(a) - q.log_a) * q.weight;
     }
   }
 };
 
 struct ShapeWindowResiduals {
-  const Ode* ode;
+  const ThinPlateOde* ode;
   std::vector<Window> windows;
   std::vector<int> substeps;  // per window
   double a_leak = 0;
@@ -268,6 +233,7 @@ struct ShapeWindowResiduals {
     const T a_max = exp(c[kLnAmax]);
     const T a_seal = seal ? T(exp(c[kLnSeal])) : T(a_seal_fixed);
     const T v_dead = c[kVdead] * 1e-6;
+    const ValveParamsT<T> valve = FittedValve(a_max, c[kK], c[kU0], a_leak);
     std::size_t i = 0;
     for (std::size_t w = 0; w < windows.size(); ++w) {
       const Window& W = windows[w];
@@ -275,8 +241,8 @@ struct ShapeWindowResiduals {
       T p(L.p[W.start]);
       for (int j = 0; j < W.steps; ++j) {
         const std::size_t k = W.start + static_cast<std::size_t>(j);
-        const T a_c = GompertzSupply(a_max, c[kK], c[kU0], a_leak, L.u[k]);
-        const T a_out = GompertzExhaust(a_max, c[kK], c[kU0], a_leak, L.u[k]) + a_seal;
+        const T a_c = SupplyArea(valve, L.u[k]);
+        const T a_out = ExhaustArea(valve, L.u[k]) + a_seal;
         p = ode->Step(L, k, p, a_c, a_out, v_dead, substeps[w]);
         out[i++] = (p - L.p[k + 1]) * 1e-3;
       }
@@ -366,28 +332,18 @@ FitStage RunShapeStage(const std::string& name, const R& res, const std::vector<
 StepPredictor ThinPlatePredictor(const ThinPlateParams& params, double dead_volume, double max_substep_s) {
   auto chamber = std::make_shared<const ThinPlateChamber>(params);
   // Stability bound of RK4 as in Substeps, for this valve fully open.
-  const double gain = params.gas.kappa * params.gas.SpecificGasConstant() * params.gas.T;
   const double a_open = params.valve.a_max + params.valve.a_leak + params.a_seal;
-  const double slope = gain * a_open * chamber->flow().alpha * chamber->flow().band_a1;  // lambda * v
-  return [chamber, dead_volume, max_substep_s, slope](const SysidLog& L, std::size_t k, double p) {
+  return [chamber, dead_volume, max_substep_s, a_open](const SysidLog& L, std::size_t k, double p) {
     const double dt = L.t[k + 1] - L.t[k];
     ActuatorInputs in;
     in.v = L.v[k] + dead_volume;
     in.v_dot = L.v_dot[k];
     in.p_c = L.p_c[k];
     in.p_r = L.p_r[k];
-    const double h_max = std::min(max_substep_s, 2.0 * in.v / slope);
+    const double h_max = std::min(max_substep_s, 2.0 / ChamberStiffestRate(chamber->gas(), a_open, in.v));
     const int n = std::max(1, static_cast<int>(std::ceil(dt / h_max - 1e-9)));
-    const double h = dt / n;
     const double u = L.u[k];
-    for (int i = 0; i < n; ++i) {
-      const double k1 = chamber->PressureRate(p, u, in);
-      const double k2 = chamber->PressureRate(p + 0.5 * h * k1, u, in);
-      const double k3 = chamber->PressureRate(p + 0.5 * h * k2, u, in);
-      const double k4 = chamber->PressureRate(p + h * k3, u, in);
-      p += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
-    return p;
+    return Rk4Substeps([&](double q) { return chamber->PressureRate(q, u, in); }, p, dt / n, n);
   };
 }
 
@@ -399,7 +355,7 @@ ThinPlateFit FitThinPlate(const std::vector<FitLog>& logs, const ThinPlateFitSet
   fit.params.valve.a_leak = s.a_leak;
   fit.params.valve.b = 1.0;
   fit.dead_volume = s.dead_volume;
-  const Ode ode(s);
+  const ThinPlateOde ode(s.gas, s.delta);
 
   // ---- stage A ----
   std::map<double, std::vector<Hold>> levels;

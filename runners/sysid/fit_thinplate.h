@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "pneuma/models/chamber.h"
+#include "pneuma/models/rk4.h"
 #include "pneuma/runners/sysid/fit_data.h"
 #include "pneuma/runners/sysid/least_squares.h"
 #include "pneuma/runners/sysid/validation.h"
@@ -47,6 +48,28 @@ struct ThinPlateFitSettings {
   LeastSquaresOptions ls;
 };
 
+/// The ODE every stage's residuals integrate: the models' chamber pressure
+/// rate (ChamberPressureRateFromAreas) with the areas and the dead volume as T,
+/// advanced by the models' RK4 step.
+struct ThinPlateOde {
+  ChamberGas gas;
+  ThinPlateOde(const GasConstants& g, double delta) : gas(ChamberGas::FromGas(g, delta)) {}
+
+  template <class T>
+  T Rate(const T& p, const T& a_c, const T& a_out, const T& vol, double v_dot, double p_c, double p_r) const {
+    return ChamberPressureRateFromAreas(gas, a_c, a_out, p, vol, v_dot, T(p_c), T(p_r));
+  }
+
+  /// Row k of L to row k + 1, areas held, `n` RK4 substeps.
+  template <class T>
+  T Step(const SysidLog& L, std::size_t k, const T& p0, const T& a_c, const T& a_out, const T& v_dead, int n) const {
+    const double dt = L.t[k + 1] - L.t[k];
+    const T vol = L.v[k] + v_dead;
+    const double vd = L.v_dot[k], pc = L.p_c[k], pr = L.p_r[k];
+    return Rk4Substeps([&](const T& p) { return Rate(p, a_c, a_out, vol, vd, pc, pr); }, p0, dt / n, n);
+  }
+};
+
 /// Stage-A result for one command level.
 struct AreaEstimate {
   double u = 0;              ///< [V]
@@ -55,6 +78,8 @@ struct AreaEstimate {
   int holds = 0;             ///< step responses used
   std::size_t residuals = 0;
   double rms_kpa = 0;
+  double initial_rms_kpa = 0;  ///< at the equation-error start
+  std::string status;          ///< Ipopt's
   bool converged = false;
   bool used_c = false, used_out = false;  ///< entered stage B
 };

@@ -4,6 +4,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "pneuma/models/rk4.h"
+
 namespace pneuma::sysid {
 namespace {
 
@@ -41,12 +43,12 @@ SysidLog SimulatePlantLog(const PlantSimSettings& s, const std::vector<double>& 
     log.Append(t, u[k], p + s.noise_pa * noise(rng), now.v, now.v_dot, now.p_c, now.p_r);
     for (int j = 0; j < s.substeps; ++j) {  // RK4, the command held, the inputs continuous
       const double ts = t + j * h;
-      const ActuatorInputs a = inputs(ts), b = inputs(ts + 0.5 * h), c = inputs(ts + h);
-      const double k1 = chamber.PressureRate(p, u[k], a);
-      const double k2 = chamber.PressureRate(p + 0.5 * h * k1, u[k], b);
-      const double k3 = chamber.PressureRate(p + 0.5 * h * k2, u[k], b);
-      const double k4 = chamber.PressureRate(p + h * k3, u[k], c);
-      p += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      const auto rate = [&](double since, const double* q, double* q_dot) {
+        *q_dot = chamber.PressureRate(*q, u[k], inputs(ts + since));
+        return true;
+      };
+      double k1, k2, k3, k4, pt;
+      Rk4StepTimed(rate, 1, &p, h, Rk4Scratch<double>{&k1, &k2, &k3, &k4, &pt});
     }
     if (!std::isfinite(p) || p <= 0) throw std::runtime_error("plant sim: the pressure left the physical range");
   }

@@ -197,8 +197,10 @@ TEST(SysidRecovery, ParameterTemplatedStepMatchesTheModelsExactStep) {
     const double p = in.p_r + (in.p_c - in.p_r) * U(rng), u = -1 + 2 * U(rng);
     const double dt = i % 7 == 0 ? 1e-9 : 0.005;  // also the series branch
     const double want = ParametricExactStep(c, p, u, in, in.p_c, in.p_r, dt);
-    const double arr[9] = {c.c2, c.c3, c.c4, c.c5, c.c6, c.c7, c.c8, c.c9, c.cg};
-    const double got = ParametricStepInParams<double>(arr, p, u, in.v, in.v_dot, in.p_c, in.p_r, dt);
+    SysidLog row;  // one step: row 0 -> row 1
+    row.Append(0.0, u, p, in.v, in.v_dot, in.p_c, in.p_r);
+    row.Append(dt, u, p, in.v, in.v_dot, in.p_c, in.p_r);
+    const double got = ParametricFitStep(c, p, row, 0);
     EXPECT_NEAR(got, want, 1e-9 * std::abs(want)) << i;
   }
 }
