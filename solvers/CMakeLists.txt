@@ -6,5 +6,5 @@ pneuma_library(pneuma_solvers EXPORT_NAME solvers
           ddp/augmented_lagrangian.cc ddp/ddp_core.cc ddp/ddp_solver.cc
           alddp/alddp.cc
           ${ipopt_sources}
-  PRIVATE_HEADERS ipopt/ipopt_headers.h ipopt/tnlp_adapter.h ipopt/triplet_sink.h)
+  PRIVATE_HEADERS ipopt/ipopt_headers.h ipopt/run_tnlp.h ipopt/tnlp_adapter.h ipopt/triplet_sink.h)
 target_link_libraries(pneuma_solvers PUBLIC pneuma_problems Threads::Threads PRIVATE fmt::fmt PkgConfig::IPOPT)

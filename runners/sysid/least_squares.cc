@@ -7,15 +7,7 @@
 #include <limits>
 #include <stdexcept>
 
-// Ipopt 3.11's headers trip -Wunused-parameter when not on a system include
-// path; silence it here only (as solvers/ipopt/ipopt_headers.h does).
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#include <coin/IpIpoptApplication.hpp>
-#include <coin/IpSolveStatistics.hpp>
-#include <coin/IpTNLP.hpp>
-#pragma GCC diagnostic pop
-
+#include "pneuma/solvers/ipopt/run_tnlp.h"
 #include "pneuma/solvers/ipopt/status_map.h"
 
 namespace pneuma::sysid {
@@ -183,15 +175,11 @@ LeastSquaresResult SolveLeastSquares(const LeastSquaresProblem& p, const Eigen::
   SetOption(*app, "mu_strategy", std::string("adaptive"));
   SetOption(*app, "bound_push", 1e-8);
   SetOption(*app, "bound_frac", 1e-8);
-  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
-  try {
-    status = app->OptimizeTNLP(tnlp);
-  } catch (const std::exception&) {
-    status = Ipopt::NonIpopt_Exception_Thrown;
-  }
-  res.status = ipopt::IpoptStatusName(status);  // the solvers' one table of Ipopt names
-  res.converged = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
-  if (auto stats = app->Statistics(); Ipopt::IsValid(stats)) res.iterations = stats->IterationCount();
+  const ipopt::TnlpRun run = ipopt::RunTnlp(*app, tnlp);
+  ipopt::ReleaseUnderIpoptLock(app);
+  res.status = ipopt::IpoptStatusName(run.status);  // the solvers' one table of Ipopt names
+  res.converged = run.status == Ipopt::Solve_Succeeded || run.status == Ipopt::Solved_To_Acceptable_Level;
+  res.iterations = run.iterations;
 
   Eigen::VectorXd x = tnlp_raw->x_final().size() == n ? tnlp_raw->x_final() : x0;
   res.theta = x.cwiseProduct(scale);

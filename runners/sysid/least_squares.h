@@ -6,8 +6,8 @@
 //
 // Ipopt works on theta / scale (scale: the typical magnitude of each
 // parameter) and on the mean cost 0.5 ||r||^2 / m, so its tolerances mean
-// the same whatever the units and the number of residuals. Ipopt 3.11's
-// sequential MUMPS is not thread-safe: run one fit at a time per process.
+// the same whatever the units and the number of residuals. The solve runs
+// through ipopt::RunTnlp, under the process-wide lock every Ipopt use shares.
 #include <Eigen/Core>
 #include <functional>
 #include <string>

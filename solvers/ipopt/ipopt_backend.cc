@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "pneuma/solvers/ipopt/ipopt_headers.h"
+#include "pneuma/solvers/ipopt/run_tnlp.h"
 #include "pneuma/solvers/ipopt/status_map.h"
 #include "pneuma/solvers/ipopt/tnlp_adapter.h"
 #include "pneuma/solvers/ipopt/transcription.h"
@@ -28,15 +29,6 @@ namespace {
 
 constexpr double kMinTolerance = 1e-10;
 constexpr const char* kLinearSolvers[] = {"mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "wsmp"};
-
-// Debian's Ipopt 3.11 runs sequential MUMPS (with the libmpiseq stub), whose
-// Fortran-global state is not thread-safe (Ipopt 3.14 puts the same lock
-// around its MUMPS calls). The block path may run several Ipopt solves on
-// worker threads: one OptimizeTNLP at a time per process.
-std::mutex& IpoptMutex() {
-  static std::mutex m;
-  return m;
-}
 
 void SetString(Ipopt::IpoptApplication& app, const std::string& key, const std::string& value) {
   if (!app.Options()->SetStringValue(key, value))
@@ -151,22 +143,16 @@ void IpoptBackend::DoSolve(const Problem& p, const Trajectory* warm_start, Solve
   s.context.time_limit_s = settings_.time_limit_s;
   s.context.trace = &r.trace;
 
-  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
-  {
-    std::lock_guard<std::mutex> lock(IpoptMutex());
-    try {
-      status = s.app->OptimizeTNLP(s.tnlp);
-    } catch (const std::exception&) {
-      status = Ipopt::NonIpopt_Exception_Thrown;
-    }
-  }
+  // The block path may run several Ipopt solves on worker threads: RunTnlp serializes them.
+  const TnlpRun run = RunTnlp(*s.app, s.tnlp);
+  const Ipopt::ApplicationReturnStatus status = run.status;
 
-  double dual_inf = std::numeric_limits<double>::quiet_NaN(), constr_viol = dual_inf, compl_inf = 0, kkt = 0;
+  double dual_inf = std::numeric_limits<double>::quiet_NaN(), constr_viol = dual_inf;
   if (!r.trace.empty()) {  // Ipopt reached its first iterate: its statistics belong to this solve
-    Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = s.app->Statistics();
-    if (Ipopt::IsValid(stats)) {
-      r.iterations = stats->IterationCount();
-      stats->Infeasibilities(dual_inf, constr_viol, compl_inf, kkt);
+    if (run.has_statistics) {
+      r.iterations = run.iterations;
+      dual_inf = run.dual_infeasibility;
+      constr_viol = run.constraint_violation;
     } else {
       r.iterations = r.trace.back().iteration;
       constr_viol = r.trace.back().max_violation;
