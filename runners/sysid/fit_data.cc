@@ -41,6 +41,22 @@ void AppendWindows(const SysidLog& log, std::size_t begin, std::size_t end, int 
     for (std::size_t k = first; k + H <= last; k += s) out.push_back(Window{&log, k, static_cast<int>(H)});
 }
 
+std::string ExplainStageFailure(const std::string& stage, bool converged, const std::string& status, double rms,
+                                double initial_rms, const std::string& unit) {
+  if (!converged)
+    return fmt::format("stage '{}' failed: Ipopt returned {} (RMS {:.4g} {}, start {:.4g})", stage, status, rms, unit,
+                       initial_rms);
+  // A relative slack: a start already at the optimum may end a rounding error above it.
+  if (!(std::isfinite(rms) && rms <= initial_rms * (1.0 + 1e-9)))
+    return fmt::format("stage '{}' failed: it did not improve on its start (RMS {:.4g} {}, start {:.4g}; Ipopt {})",
+                       stage, rms, unit, initial_rms, status);
+  return {};
+}
+
+std::string ExplainStageFailure(const FitStage& st) {
+  return ExplainStageFailure(st.name, st.converged, st.status, st.rms_kpa, st.initial_rms, st.residual_unit);
+}
+
 SysidLog DelayCommand(const SysidLog& log, int ticks) {
   if (ticks <= 0) return log;
   const auto d = static_cast<std::size_t>(ticks);

@@ -58,6 +58,13 @@ struct FitStage {
   bool converged = false;
 };
 
+/// Empty when a stage's solve succeeded (Ipopt's Solve_Succeeded or
+/// Solved_To_Acceptable_Level) and ended no worse than its start, else one
+/// line naming the stage, its status and its RMS against the start's.
+std::string ExplainStageFailure(const std::string& stage, bool converged, const std::string& status, double rms,
+                                double initial_rms, const std::string& unit);
+std::string ExplainStageFailure(const FitStage& stage);
+
 /// The log as a model with an input delay of `ticks` samples sees it: row k
 /// carries the command of row k - ticks (the first `ticks` rows are dropped).
 /// A plant that responds one sample late (valve spool lag, tube transport,

@@ -98,6 +98,27 @@ bool SysidLog::Contiguous(std::size_t k, double median_interval) const {
   return k + 1 < size() && t[k + 1] - t[k] <= 1.5 * median_interval;
 }
 
+/// Empty when row k is physically possible for a pneumatic chamber, else
+/// which column (and field) holds what and the range it must be in.
+std::string ExplainImpossibleReading(const SysidLog& log, std::size_t k, const std::array<std::size_t, kNumColumns>& index) {
+  const auto where = [&](std::size_t c) { return fmt::format("column '{}' (field {})", kLogColumns[c], index[c] + 1); };
+  const double p = log.p[k], pc = log.p_c[k], pr = log.p_r[k];
+  if (!(pr >= kMinRoomPressurePa && pr <= kMaxRoomPressurePa))
+    return fmt::format("{}: room pressure {} Pa is not physical: expected {} to {} Pa", where(6), pr, kMinRoomPressurePa,
+                       kMaxRoomPressurePa);
+  if (!(pc <= kMaxSupplyOverRoom * pr))
+    return fmt::format("{}: supply pressure {} Pa is not physical: expected at most {} p_r = {} Pa", where(5), pc,
+                       kMaxSupplyOverRoom, kMaxSupplyOverRoom * pr);
+  if (!(p <= kMaxPressureOverSupply * pc && p >= kMinPressureOverRoom * pr))
+    return fmt::format("{}: chamber pressure {} Pa is not physical: expected {} p_r = {} Pa to {} p_c = {} Pa",
+                       where(2), p, kMinPressureOverRoom, kMinPressureOverRoom * pr, kMaxPressureOverSupply,
+                       kMaxPressureOverSupply * pc);
+  if (!(log.v[k] <= kMaxVolumeM3))
+    return fmt::format("{}: chamber volume {} m^3 is not physical: expected at most {} m^3", where(3), log.v[k],
+                       kMaxVolumeM3);
+  return {};
+}
+
 SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::size_t min_rows) {
   SysidLog log;
   log.source = origin;
@@ -154,6 +175,8 @@ SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::si
       if (!((*cols[c])[k] > 0))
         throw LogError(fmt::format("{}:{}: column '{}' must be > 0 (absolute pressure / volume, SI), got {}", origin,
                                    line_no, kLogColumns[c], (*cols[c])[k]));
+    if (auto why = ExplainImpossibleReading(log, k, index); !why.empty())
+      throw LogError(fmt::format("{}:{}: {}", origin, line_no, why));
     if (!(log.p_c[k] > log.p_r[k]))
       throw LogError(fmt::format("{}:{}: the supply pressure p_c ({} Pa) must exceed the room pressure p_r ({} Pa)",
                                  origin, line_no, log.p_c[k], log.p_r[k]));

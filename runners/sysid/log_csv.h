@@ -15,9 +15,10 @@
 // Columns may come in any order; extra columns are ignored (their content is
 // not read). Blank lines and lines starting with '#' are skipped. Every value
 // of a required column must be a finite decimal number; p, v, p_c, p_r must be
-// > 0. The sample interval may jitter; a gap (an interval longer than 1.5x the
-// median interval, e.g. a dropped sample) splits the log into contiguous runs,
-// and no prediction window or fit segment spans a gap.
+// > 0 and physically possible (the limits below). The sample interval may
+// jitter; a gap (an interval longer than 1.5x the median interval, e.g. a
+// dropped sample) splits the log into contiguous runs, and no prediction
+// window or fit segment spans a gap.
 #include <cstddef>
 #include <stdexcept>
 #include <string>
@@ -29,6 +30,17 @@ namespace pneuma::sysid {
 struct LogError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// Physically possible readings (a row outside is refused with its line and
+/// column): a chamber between a tenth of the room pressure and ten times the
+/// supply, a room pressure from near vacuum to 10 bar, a supply at most 100
+/// times the room pressure, a volume at most 1 m^3.
+inline constexpr double kMinPressureOverRoom = 0.1;
+inline constexpr double kMaxPressureOverSupply = 10.0;
+inline constexpr double kMinRoomPressurePa = 1.0e3;
+inline constexpr double kMaxRoomPressurePa = 1.0e6;
+inline constexpr double kMaxSupplyOverRoom = 100.0;
+inline constexpr double kMaxVolumeM3 = 1.0;
 
 /// Fewer rows than this are an error: a fit needs transients, not a handful of samples.
 inline constexpr std::size_t kMinLogRows = 20;

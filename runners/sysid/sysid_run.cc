@@ -65,85 +65,118 @@ std::pair<std::optional<ExcitationKind>, std::string> ParseLogArgument(const std
   return {std::nullopt, arg};
 }
 
-SysidOutcome RunSysid(const SysidOptions& o) {
-  if (o.logs.empty()) throw std::invalid_argument("sysid: no log files given");
-  if (!(o.horizon_s > 0)) throw std::invalid_argument("sysid: --horizon must be > 0 s");
-  SysidOutcome out;
-  out.model = o.model;
+namespace {
+
+/// The logs as read, each with the kind its argument names (if any).
+struct ReadLogs {
   std::vector<SysidLog> logs;
   std::vector<std::optional<ExcitationKind>> kinds;
+};
+
+ReadLogs ReadAllLogs(const SysidOptions& o) {
+  if (o.logs.empty()) throw std::invalid_argument("sysid: no log files given");
+  if (!(o.horizon_s > 0)) throw std::invalid_argument("sysid: --horizon must be > 0 s");
+  ReadLogs r;
   for (const std::string& arg : o.logs) {
     auto [kind, path] = ParseLogArgument(arg);
-    logs.push_back(ReadLogCsv(path));
-    kinds.push_back(kind);
+    r.logs.push_back(ReadLogCsv(path));
+    r.kinds.push_back(kind);
   }
   if (o.input_delay_ticks < 0 || o.max_auto_delay < 0) throw std::invalid_argument("sysid: --input-delay must be >= 0");
+  return r;
+}
 
-  // One fit with the command delayed by `delay` samples.
-  struct Fitted {
-    std::vector<FitLog> logs;
-    std::optional<ThinPlateFit> thinplate;
-    std::optional<ParametricFit> parametric;
-    StepPredictor predictor;
-  };
-  const auto fit_with = [&](int delay, bool refine) {
-    Fitted f;
-    std::vector<SysidLog> delayed;
-    for (const SysidLog& L : logs) delayed.push_back(DelayCommand(L, delay));
-    f.logs = PrepareFitLogs(std::move(delayed), kinds, o.holdout);
-    // The parametric static stage uses the sweeps whole (see fit_parametric.h): nothing of them is held out.
-    if (o.model == SysidModel::kParametric)
-      for (FitLog& L : f.logs)
-        if (L.kind == ExcitationKind::kSweep) L.train_end = L.size();
-    if (o.model == SysidModel::kThinPlate) {
-      ThinPlateFitSettings s = o.thinplate;
-      s.horizon_s = o.horizon_s;
-      s.refine = refine;
-      f.thinplate = FitThinPlate(f.logs, s);
-      f.predictor = ThinPlatePredictor(f.thinplate->params, f.thinplate->dead_volume);
-    } else {
-      ParametricFitSettings s = o.parametric;
-      s.horizon_s = o.horizon_s;
-      s.refine = refine;
-      f.parametric = FitParametric(f.logs, s);
-      f.predictor = ParametricPredictor(f.parametric->params);
+/// One fit with the command delayed by some samples.
+struct Fitted {
+  std::vector<FitLog> logs;
+  std::optional<ThinPlateFit> thinplate;
+  std::optional<ParametricFit> parametric;
+  StepPredictor predictor;
+};
+
+Fitted FitWithDelay(const SysidOptions& o, const ReadLogs& in, int delay, bool refine) {
+  Fitted f;
+  std::vector<SysidLog> delayed;
+  for (const SysidLog& L : in.logs) delayed.push_back(DelayCommand(L, delay));
+  f.logs = PrepareFitLogs(std::move(delayed), in.kinds, o.holdout);
+  // The parametric static stage uses the sweeps whole (see fit_parametric.h): nothing of them is held out.
+  if (o.model == SysidModel::kParametric)
+    for (FitLog& L : f.logs)
+      if (L.kind == ExcitationKind::kSweep) L.train_end = L.size();
+  if (o.model == SysidModel::kThinPlate) {
+    ThinPlateFitSettings s = o.thinplate;
+    s.horizon_s = o.horizon_s;
+    s.refine = refine;
+    f.thinplate = FitThinPlate(f.logs, s);
+    f.predictor = ThinPlatePredictor(f.thinplate->params, f.thinplate->dead_volume);
+  } else {
+    ParametricFitSettings s = o.parametric;
+    s.horizon_s = o.horizon_s;
+    s.refine = refine;
+    f.parametric = FitParametric(f.logs, s);
+    f.predictor = ParametricPredictor(f.parametric->params);
+  }
+  return f;
+}
+
+/// Empty when every least-squares solve of the fit succeeded, else the first failure.
+std::string ExplainFitFailure(const Fitted& f) {
+  if (f.thinplate) {
+    for (const AreaEstimate& a : f.thinplate->areas) {
+      const std::string stage = fmt::format("port areas at u = {:.4g} V", a.u);
+      if (auto why = ExplainStageFailure(stage, a.converged, a.status, a.rms_kpa, a.initial_rms_kpa, "kPa");
+          !why.empty())
+        return why;
     }
-    return f;
-  };
+    for (const FitStage& st : f.thinplate->stages)
+      if (auto why = ExplainStageFailure(st); !why.empty()) return why;
+  }
+  if (f.parametric)
+    for (const FitStage& st : f.parametric->stages)
+      if (auto why = ExplainStageFailure(st); !why.empty()) return why;
+  return {};
+}
+
+/// The delay in 0..max_auto_delay whose quick fit predicts its training data
+/// best; a delay whose fit fails is skipped (and scored inf).
+int ChooseInputDelay(const SysidOptions& o, const ReadLogs& in, SysidOutcome& out) {
+  if (!o.auto_input_delay) return o.input_delay_ticks;
   int delay = o.input_delay_ticks;
-  if (o.auto_input_delay) {
-    double best = HUGE_VAL;
-    for (int d = 0; d <= o.max_auto_delay; ++d) {
-      const Fitted f = fit_with(d, false);
-      PredictionErrors e;
-      for (const FitLog& L : f.logs) {
-        if (o.model == SysidModel::kParametric && L.kind != ExcitationKind::kRandom) continue;
-        const int H = HorizonSteps(L.log, o.horizon_s);
-        e.Merge(EvaluatePredictions(f.predictor, L.log, 0, L.train_end, o.horizon_s, std::max(1, H / 2)));
-      }
-      out.delay_scores.emplace_back(d, e.open_loop_rmse_kpa);
-      if (e.open_loop_rmse_kpa < best) {
-        best = e.open_loop_rmse_kpa;
-        delay = d;
-      }
+  double best = HUGE_VAL;
+  for (int d = 0; d <= o.max_auto_delay; ++d) {
+    const Fitted f = FitWithDelay(o, in, d, false);
+    PredictionErrors e;
+    if (!ExplainFitFailure(f).empty()) {
+      out.delay_scores.emplace_back(d, HUGE_VAL);
+      continue;
+    }
+    for (const FitLog& L : f.logs) {
+      if (o.model == SysidModel::kParametric && L.kind != ExcitationKind::kRandom) continue;
+      const int H = HorizonSteps(L.log, o.horizon_s);
+      e.Merge(EvaluatePredictions(f.predictor, L.log, 0, L.train_end, o.horizon_s, std::max(1, H / 2)));
+    }
+    out.delay_scores.emplace_back(d, e.open_loop_rmse_kpa);
+    if (e.open_loop_rmse_kpa < best) {
+      best = e.open_loop_rmse_kpa;
+      delay = d;
     }
   }
-  out.input_delay_ticks = delay;
-  Fitted chosen = fit_with(delay, o.model == SysidModel::kThinPlate ? o.thinplate.refine : o.parametric.refine);
-  out.logs = std::move(chosen.logs);
-  out.thinplate = std::move(chosen.thinplate);
-  out.parametric = std::move(chosen.parametric);
-  StepPredictor fitted = chosen.predictor, defaults;
+  return delay;
+}
+
+/// The default constants (spec values) as a predictor, for comparison.
+StepPredictor DefaultPredictor(const SysidOptions& o, const SysidOutcome& out) {
   if (o.model == SysidModel::kThinPlate) {
     ThinPlateParams d = out.thinplate->params;
     d.valve = ValveParams{};
     d.a_seal = o.thinplate.a_seal;
-    defaults = ThinPlatePredictor(d, o.thinplate.dead_volume);
-  } else {
-    defaults = ParametricPredictor(ParametricParams{});
+    return ThinPlatePredictor(d, o.thinplate.dead_volume);
   }
+  return ParametricPredictor(ParametricParams{});
+}
 
-  // ---- validation ----
+/// Per-log and headline prediction errors of the fitted and the default model.
+void Validate(const SysidOptions& o, const StepPredictor& fitted, const StepPredictor& defaults, SysidOutcome& out) {
   bool any_heldout = false;
   for (const FitLog& f : out.logs) any_heldout = any_heldout || f.has_holdout();
   out.headline_on_training = !any_heldout;
@@ -173,84 +206,117 @@ SysidOutcome RunSysid(const SysidOptions& o) {
     }
     out.validation.push_back(std::move(v));
   }
+}
 
-  // ---- the params file ----
-  std::vector<std::string> comments;
-  std::string sources;
-  for (const FitLog& f : out.logs) sources += fmt::format("{}{} ({})", sources.empty() ? "" : ", ", f.log.source, ExcitationKindName(f.kind));
-  std::string delay_note;
+/// The comment lines every params file carries: sources, headline RMSE, delay.
+struct CommonComments {
+  std::string sources, rmse, delay_note;
+};
+
+CommonComments MakeCommonComments(const SysidOptions& o, const SysidOutcome& out) {
+  CommonComments c;
+  for (const FitLog& f : out.logs)
+    c.sources += fmt::format("{}{} ({})", c.sources.empty() ? "" : ", ", f.log.source, ExcitationKindName(f.kind));
+  const int delay = out.input_delay_ticks;
   if (delay > 0 || o.auto_input_delay) {
     std::string scores;
     for (const auto& [d, e] : out.delay_scores) scores += fmt::format("{}{}: {:.3f} kPa", scores.empty() ? "" : ", ", d, e);
-    delay_note = fmt::format(
+    c.delay_note = fmt::format(
         "Fitted with the command delayed by {} sample(s) ({:.4g} ms): the plant answers a command that late (valve, "
         "tube, sensor lags); this model has no delay term, so a planner using it should know{}.",
         delay, delay * (out.logs.empty() ? 0.0 : out.logs.front().log.MedianInterval()) * 1e3,
         scores.empty() ? "" : " (auto: training " + std::to_string(static_cast<int>(o.horizon_s * 1e3)) +
                                   " ms open-loop RMSE per delay " + scores + ")");
   }
-  const std::string rmse = fmt::format(
+  c.rmse = fmt::format(
       "{} {:.0f} ms open-loop RMSE {:.3f} kPa, one-step {:.3f} kPa (defaults: {:.3f} / {:.3f} kPa) on {}",
       out.headline_on_training ? "training-data (no holdout)" : "held-out", o.horizon_s * 1e3,
       out.headline.open_loop_rmse_kpa, out.headline.one_step_rmse_kpa, out.headline_default.open_loop_rmse_kpa,
       out.headline_default.one_step_rmse_kpa, out.headline_logs);
-  double pc = 0, pr = 0;
+  return c;
+}
+
+std::string ParametricParamsText(const SysidOutcome& out, const CommonComments& common) {
+  const ParametricFit& p = *out.parametric;
+  std::vector<double> vols;
+  for (const FitLog& f : out.logs) vols.push_back(Mean(f.log.v));
+  const double v_cm3 = Mean(vols) * 1e6;
+  std::vector<std::string> comments;
+  comments.push_back("Parametric pressure model constants (pneumatics.md section 5), fitted by");
+  comments.push_back(fmt::format("`pneuma sysid --model parametric` from {}.", common.sources));
+  comments.push_back(fmt::format("Load: model: {{kind: parametric, params_file: THIS_FILE, volume_cm3: {:.4g}}}", v_cm3));
+  comments.push_back(fmt::format("(mean logged volume {:.4g} cm^3; volumes enter the model in cm^3).", v_cm3));
+  comments.push_back(common.rmse + ".");
+  if (!common.delay_note.empty()) comments.push_back(common.delay_note);
+  std::string sig = "1-sigma (nominal, from J^T J at the optimum):";
+  const FitStage& u = p.final_uncertainty;
+  for (Eigen::Index i = 0; i < u.values.size(); ++i)
+    sig += fmt::format(" {} +- {:.3g}", u.names[static_cast<std::size_t>(i)], u.std_error[i]);
+  comments.push_back(sig);
+  for (const auto& n : p.notes) comments.push_back(n);
+  return ParametricParamsYaml(p.params, comments);
+}
+
+std::string ThinPlateParamsText(const SysidOutcome& out, const CommonComments& common) {
+  const ThinPlateFit& t = *out.thinplate;
   std::vector<double> all_pc, all_pr;
   for (const FitLog& f : out.logs) {
     all_pc.push_back(Mean(f.log.p_c));
     all_pr.push_back(Mean(f.log.p_r));
   }
-  pc = Mean(all_pc);
-  pr = Mean(all_pr);
-  if (o.model == SysidModel::kParametric) {
-    const ParametricFit& p = *out.parametric;
-    double v_cm3 = 0;
-    std::vector<double> vols;
-    for (const FitLog& f : out.logs) vols.push_back(Mean(f.log.v));
-    v_cm3 = Mean(vols) * 1e6;
-    comments.push_back("Parametric pressure model constants (pneumatics.md section 5), fitted by");
-    comments.push_back(fmt::format("`pneuma sysid --model parametric` from {}.", sources));
-    comments.push_back(fmt::format("Load: model: {{kind: parametric, params_file: THIS_FILE, volume_cm3: {:.4g}}}", v_cm3));
-    comments.push_back(fmt::format("(mean logged volume {:.4g} cm^3; volumes enter the model in cm^3).", v_cm3));
-    comments.push_back(rmse + ".");
-    if (!delay_note.empty()) comments.push_back(delay_note);
-    std::string sig = "1-sigma (nominal, from J^T J at the optimum):";
-    const FitStage& u = p.final_uncertainty;
-    for (Eigen::Index i = 0; i < u.values.size(); ++i)
-      sig += fmt::format(" {} +- {:.3g}", u.names[static_cast<std::size_t>(i)], u.std_error[i]);
-    comments.push_back(sig);
-    for (const auto& n : p.notes) comments.push_back(n);
-    out.params_text = ParametricParamsYaml(p.params, comments);
-  } else {
-    const ThinPlateFit& t = *out.thinplate;
-    const double vol_cm3 = (t.logged_volume + t.dead_volume) * 1e6;
-    comments.push_back("Thin-plate valve model (pneumatics.md sections 2-4), fitted by `pneuma sysid --model thinplate`");
-    comments.push_back(fmt::format("from {}.", sources));
-    comments.push_back("A problem file (based on chamber-thinplate): plan with it directly, or copy its model: block.");
-    comments.push_back(fmt::format("volume_cm3 = logged volume {:.6g} cm^3 + dead volume {:.6g} cm^3 ({}).",
-                                   t.logged_volume * 1e6, t.dead_volume * 1e6,
-                                   t.dead_volume_fitted ? "fitted" : "held: not identifiable from these logs"));
-    comments.push_back(fmt::format("supply: the mean logged p_c and p_r."));
-    comments.push_back(rmse + ".");
-    if (!delay_note.empty()) comments.push_back(delay_note);
-    const FitStage& last = t.stages.back();
-    std::string sig = "1-sigma (nominal, from J^T J, " + last.name + "):";
-    for (Eigen::Index i = 0; i < last.values.size(); ++i) {
-      const std::string& n = last.names[static_cast<std::size_t>(i)];
-      if (n.rfind("ln ", 0) == 0)
-        sig += fmt::format(" {} +- {:.3g} %", n.substr(3), 100.0 * last.std_error[i]);
-      else
-        sig += fmt::format(" {} +- {:.3g}", n, last.std_error[i]);
-    }
-    comments.push_back(sig);
-    for (const auto& n : t.notes) comments.push_back(n);
-    out.params_text = ThinPlateProblemYaml(t.params, vol_cm3, pc * 1e-3, pr * 1e-3, comments);
+  const double pc = Mean(all_pc), pr = Mean(all_pr);
+  const double vol_cm3 = (t.logged_volume + t.dead_volume) * 1e6;
+  std::vector<std::string> comments;
+  comments.push_back("Thin-plate valve model (pneumatics.md sections 2-4), fitted by `pneuma sysid --model thinplate`");
+  comments.push_back(fmt::format("from {}.", common.sources));
+  comments.push_back("A problem file (based on chamber-thinplate): plan with it directly, or copy its model: block.");
+  comments.push_back(fmt::format("volume_cm3 = logged volume {:.6g} cm^3 + dead volume {:.6g} cm^3 ({}).",
+                                 t.logged_volume * 1e6, t.dead_volume * 1e6,
+                                 t.dead_volume_fitted ? "fitted" : "held: not identifiable from these logs"));
+  comments.push_back(fmt::format("supply: the mean logged p_c and p_r."));
+  comments.push_back(common.rmse + ".");
+  if (!common.delay_note.empty()) comments.push_back(common.delay_note);
+  const FitStage& last = t.stages.back();
+  std::string sig = "1-sigma (nominal, from J^T J, " + last.name + "):";
+  for (Eigen::Index i = 0; i < last.values.size(); ++i) {
+    const std::string& n = last.names[static_cast<std::size_t>(i)];
+    if (n.rfind("ln ", 0) == 0)
+      sig += fmt::format(" {} +- {:.3g} %", n.substr(3), 100.0 * last.std_error[i]);
+    else
+      sig += fmt::format(" {} +- {:.3g}", n, last.std_error[i]);
   }
+  comments.push_back(sig);
+  for (const auto& n : t.notes) comments.push_back(n);
+  return ThinPlateProblemYaml(t.params, vol_cm3, pc * 1e-3, pr * 1e-3, comments);
+}
+
+void WriteOutputs(const SysidOptions& o, SysidOutcome& out) {
   if (!o.out.empty()) WriteTextFile(o.out, out.params_text);
   if (!o.report_dir.empty()) {
     WriteSysidReportData(out, o, o.report_dir);
     if (o.run_report_script) out.report_index = RunSysidReportScript(o.report_dir);
   }
+}
+
+}  // namespace
+
+SysidOutcome RunSysid(const SysidOptions& o) {
+  const ReadLogs in = ReadAllLogs(o);
+  SysidOutcome out;
+  out.model = o.model;
+  out.input_delay_ticks = ChooseInputDelay(o, in, out);
+  Fitted chosen = FitWithDelay(o, in, out.input_delay_ticks,
+                               o.model == SysidModel::kThinPlate ? o.thinplate.refine : o.parametric.refine);
+  // A failed fit writes nothing: its constants would be the start's, dressed as a result.
+  if (auto why = ExplainFitFailure(chosen); !why.empty())
+    throw SysidFitError(fmt::format("sysid: the {} fit failed, nothing written: {}", SysidModelName(o.model), why));
+  out.logs = std::move(chosen.logs);
+  out.thinplate = std::move(chosen.thinplate);
+  out.parametric = std::move(chosen.parametric);
+  Validate(o, chosen.predictor, DefaultPredictor(o, out), out);
+  const CommonComments common = MakeCommonComments(o, out);
+  out.params_text = o.model == SysidModel::kParametric ? ParametricParamsText(out, common) : ThinPlateParamsText(out, common);
+  WriteOutputs(o, out);
   return out;
 }
 

@@ -10,6 +10,7 @@
 // rows) and every log for the thin-plate model. With --holdout 0 the figures
 // are on the training data and say so.
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -73,9 +74,16 @@ struct SysidOutcome {
   std::string report_index;           ///< index.html when the script ran
 };
 
+/// A fit whose least-squares stage failed (Ipopt status or no improvement on
+/// its start); nothing was written.
+struct SysidFitError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Reads each log (LogError on a bad one), fits, validates, writes. Throws
 /// std::invalid_argument / LogError / std::runtime_error with a message that
-/// names the file or option at fault.
+/// names the file or option at fault, and SysidFitError (one line naming the
+/// stage and Ipopt's status) when the fit fails: then no file is written.
 SysidOutcome RunSysid(const SysidOptions& options);
 
 /// Human-readable summary (parameters, uncertainty, residuals, RMSEs, notes).

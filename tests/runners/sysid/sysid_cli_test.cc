@@ -20,25 +20,9 @@ namespace pneuma::sysid {
 namespace {
 
 namespace fs = std::filesystem;
+using test_support::CmdResult;
+using test_support::RunPneuma;
 using test_support::TempDir;
-
-struct CmdResult {
-  int code = -1;
-  std::string output;  ///< stdout and stderr
-};
-
-CmdResult RunPneuma(const std::string& args) {
-  const std::string cmd = std::string(PNEUMA_BINARY_DIR) + "/pneuma " + args + " 2>&1";
-  CmdResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
 
 void WriteFile(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;

@@ -1,10 +1,14 @@
 #pragma once
 // Shared by the sysid tests: the "true" plant (valve constants away from the
-// defaults), seeded logs of the three experiments, and a temporary directory.
+// defaults), seeded logs of the three experiments, a temporary directory and
+// the CLI run as a child.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -43,6 +47,25 @@ inline SysidLog SimulateExperiment(ExcitationKind kind, std::uint64_t seed, cons
   plan.kind = kind;
   plan.seed = seed;
   return SimulatePlantLog(TruePlant(1000 + seed), MakeExcitation(plan, 200.0), source);
+}
+
+/// What `pneuma ARGS` printed (stdout and stderr) and its exit code.
+struct CmdResult {
+  int code = -1;
+  std::string output;
+};
+
+inline CmdResult RunPneuma(const std::string& args) {
+  const std::string cmd = std::string(PNEUMA_BINARY_DIR) + "/pneuma " + args + " 2>&1";
+  CmdResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
 }
 
 /// A fresh directory under the system temp dir, removed with the object.
