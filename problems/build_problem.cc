@@ -119,6 +119,7 @@ Problem BuildHand(const ProblemConfig& c) {
     }
     b.volume.moving = false;
     b.volume.volume_cm3 = 3.0 + 6.8e-5 * (37.5e-3 * u1) * 1e6;  // tube + bore * a length in the stroke
+    if (auto why = b.ExplainRk4Stability(); !why.empty()) throw std::invalid_argument(b.name + ": " + why);
     blocks.push_back(BuildChamber(b));
   }
   Problem p = StackBlocks(c.name, std::move(blocks));

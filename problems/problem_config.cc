@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "pneuma/models/rk4.h"
+
 namespace pneuma {
 namespace {
 
@@ -59,6 +61,22 @@ std::string ExplainReference(const ReferenceConfig& r, bool joint) {
 
 }  // namespace
 
+std::string ProblemConfig::ExplainRk4Stability() const {
+  if (model != ModelKind::kThinPlate || integrator.kind != Integrator::kRk4 || integrator.substeps < 1) return {};
+  const double v_min_cm3 =
+      volume.moving ? volume.base_cm3 + volume.area_m2 * (volume.l_mid_mm - std::abs(volume.l_amp_mm)) * 1e3
+                    : volume.volume_cm3;
+  if (!(v_min_cm3 > 0) || !thinplate.Explain().empty()) return {};  // reported by Explain itself
+  const double h = dt / integrator.substeps, h_max = ThinPlateRk4StableSubstep(thinplate, v_min_cm3 * 1e-6);
+  if (h <= h_max) return {};
+  return fmt::format(
+      "horizon.dt / model.substeps: the RK4 substep {:.4g} s (horizon.dt {} s / model.substeps {}) exceeds the "
+      "stability limit {:.4g} s of the thin-plate chamber (its shortest time constant is {:.4g} s: every port open "
+      "into {:.4g} cm^3); use model.substeps >= {}, a shorter horizon.dt, or model.integrator: cvodes",
+      h, dt, integrator.substeps, h_max, h_max / kRk4RealStabilityLimit, v_min_cm3,
+      static_cast<long long>(std::ceil(dt / h_max)));
+}
+
 std::string ProblemConfig::Explain() const {
   if (N < 1) return fmt::format("horizon.N: expected an integer >= 1, got {}", N);
   if (!(Finite(dt) && dt > 0)) return Expect("horizon.dt", "> 0 s", dt);
@@ -94,6 +112,8 @@ std::string ProblemConfig::Explain() const {
       if (integrator.kind == Integrator::kRk4 && integrator.substeps < 1)
         return fmt::format("model.substeps: expected an integer >= 1, got {}", integrator.substeps);
       if (!(integrator.rtol > 0 && integrator.atol > 0)) return "model.rtol/atol: expected > 0";
+      if (!hand)
+        if (auto why = ExplainRk4Stability(); !why.empty()) return why;
       break;
     case ModelKind::kJoint:
       if (auto why = parametric.Explain(u_min, u_max); !why.empty()) return "model." + why;

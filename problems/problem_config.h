@@ -86,6 +86,11 @@ struct ProblemConfig {
 
   /// Empty when every value is in range, else "key: expected ..., got ...".
   std::string Explain() const;
+  /// Thin-plate with RK4 only: empty when the substep horizon.dt / model.substeps
+  /// stays inside RK4's stability region at the chamber's smallest volume
+  /// (models/chamber.h ThinPlateRk4StableSubstep), else what to change.
+  /// Explain() applies it to single chambers; the hand build to each block.
+  std::string ExplainRk4Stability() const;
 };
 
 }  // namespace pneuma

@@ -1,7 +1,8 @@
 // Figure 6: the stiff thin-plate chamber step (dt = 5 ms) by CVODES (BDF,
-// default tolerances) against RK4 with 1..64 substeps: time per step (with
-// Jacobians, as DDP calls it) and the error against a tight reference
-// (CVODES at rtol 1e-12), over fill, vent and near-zero commands.
+// default tolerances) against RK4 with 1..64 substeps (those beyond RK4's
+// stability limit listed as refused): time per step (with Jacobians, as DDP
+// calls it) and the error against a tight reference (CVODES at rtol 1e-12),
+// over fill, vent and near-zero commands.
 #include <fmt/format.h>
 
 #include <cmath>
@@ -61,9 +62,16 @@ nlohmann::json BenchStiffModel(const BenchOptions& o) {
     rk.substeps = sub;
     variants.push_back({fmt::format("rk4 x{}", sub), rk});
   }
-  nlohmann::json rows = nlohmann::json::array();
+  nlohmann::json rows = nlohmann::json::array(), refused = nlohmann::json::array();
   const int reps = o.quick ? 3 : 30;
   for (const auto& [label, settings] : variants) {
+    ProblemConfig config = ShippedProblemConfig("chamber-thinplate");
+    config.integrator = settings;
+    // Substeps beyond RK4's stability limit are refused by the problem check: reported, not timed.
+    if (auto why = config.Explain(); !why.empty()) {
+      refused.push_back({{"integrator", label}, {"why", why}});
+      continue;
+    }
     const Problem p = WithIntegrator(settings);
     auto data = p.dynamics->CreateData();
     double worst = 0;
@@ -92,7 +100,8 @@ nlohmann::json BenchStiffModel(const BenchOptions& o) {
   }
   return {{"problem", "chamber-thinplate one step (dt = 5 ms), 8 states across fill/vent/near zero"},
           {"reference", "CVODES rtol 1e-12, atol 1e-6 Pa"},
-          {"rows", rows}};
+          {"rows", rows},
+          {"refused", refused}};
 }
 
 }  // namespace pneuma::bench

@@ -1,5 +1,5 @@
 // Google Benchmark view of the stiff-model figure: one thin-plate chamber step
-// (dt = 5 ms, with Jacobians) by CVODES and by RK4 with 1..64 substeps.
+// (dt = 5 ms, with Jacobians) by CVODES and by RK4 with 4..64 substeps.
 //   build/tests/bench/bench_models
 #include <benchmark/benchmark.h>
 
@@ -27,7 +27,8 @@ void ThinPlateStep(benchmark::State& state, Integrator kind, int substeps) {
 void BM_ThinPlateCvodes(benchmark::State& s) { ThinPlateStep(s, Integrator::kCvodes, 1); }
 void BM_ThinPlateRk4(benchmark::State& s) { ThinPlateStep(s, Integrator::kRk4, static_cast<int>(s.range(0))); }
 BENCHMARK(BM_ThinPlateCvodes)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_ThinPlateRk4)->RangeMultiplier(2)->Range(1, 64)->Unit(benchmark::kMicrosecond);
+// From 4: fewer substeps of 5 ms exceed RK4's stability limit, which the problem check refuses.
+BENCHMARK(BM_ThinPlateRk4)->RangeMultiplier(2)->Range(4, 64)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace pneuma

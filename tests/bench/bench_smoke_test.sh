@@ -31,5 +31,5 @@ grep -q "matches no figure" "$tmp/err.txt"
 # An existing output is not overwritten without --force.
 if "$pneuma" bench --quick --filter stiff_model --json "$tmp/b.json" 2> "$tmp/err.txt"; then echo "overwrote"; exit 1; fi
 grep -q "pass --force" "$tmp/err.txt"
-"$bench_dir/bench_models" --benchmark_filter='BM_ThinPlateRk4/1$' --benchmark_min_time=0.01 > /dev/null
+"$bench_dir/bench_models" --benchmark_filter='BM_ThinPlateRk4/4$' --benchmark_min_time=0.01 > /dev/null
 echo "bench smoke: ok"
