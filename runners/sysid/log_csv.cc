@@ -127,6 +127,7 @@ SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::si
   bool have_header = false;
   std::vector<double>* cols[kNumColumns] = {&log.t, &log.u, &log.p, &log.v, &log.v_dot, &log.p_c, &log.p_r};
 
+  std::string impossible;  // the first physically impossible row
   std::size_t line_no = 0, pos = 0;
   while (pos <= text.size()) {
     const std::size_t nl = text.find('\n', pos);
@@ -175,8 +176,10 @@ SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::si
       if (!((*cols[c])[k] > 0))
         throw LogError(fmt::format("{}:{}: column '{}' must be > 0 (absolute pressure / volume, SI), got {}", origin,
                                    line_no, kLogColumns[c], (*cols[c])[k]));
-    if (auto why = ExplainImpossibleReading(log, k, index); !why.empty())
-      throw LogError(fmt::format("{}:{}: {}", origin, line_no, why));
+    // Reported after the row-format checks of the whole text, which keep their precedence.
+    if (impossible.empty())
+      if (auto why = ExplainImpossibleReading(log, k, index); !why.empty())
+        impossible = fmt::format("{}:{}: {}", origin, line_no, why);
     if (!(log.p_c[k] > log.p_r[k]))
       throw LogError(fmt::format("{}:{}: the supply pressure p_c ({} Pa) must exceed the room pressure p_r ({} Pa)",
                                  origin, line_no, log.p_c[k], log.p_r[k]));
@@ -190,6 +193,7 @@ SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::si
                                  line_no, log.t[k - 1], log.t[k]));
   }
   if (!have_header) throw LogError(fmt::format("{}: empty log: no header row (t,u,p,v,v_dot,p_c,p_r)", origin));
+  if (!impossible.empty()) throw LogError(impossible);
   if (log.size() < min_rows)
     throw LogError(fmt::format("{}: {} data row(s); identification needs at least {}", origin, log.size(), min_rows));
   return log;
