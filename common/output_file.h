@@ -1,0 +1,71 @@
+#pragma once
+// Output files appear whole or not at all. An OutputFile writes into a
+// temporary file in the target's folder, checks every write through fsync and
+// close, and only then moves it into place: without replacing anything that
+// is there (renameat2 RENAME_NOREPLACE, or link + unlink where the file system
+// lacks it), or, with force, replacing a regular file only. A file created at
+// the path while the command ran is never overwritten without force. Not
+// committed (an error, an exception): the temporary file is removed.
+#include <cstddef>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace pneuma {
+
+/// Checks, before any work, that `path` can become an output: its folder
+/// exists and is a folder, and nothing is at `path` — or, with force, a
+/// regular file is (never a device, FIFO, directory or symlink). Throws
+/// std::invalid_argument naming the path and what is wrong. Empty: no output.
+void CheckOutputPath(const std::string& path, bool force);
+
+class OutputFile {
+ public:
+  /// Creates the temporary file next to `path`. Throws std::runtime_error
+  /// naming the path and strerror.
+  OutputFile(std::string path, bool force);
+  ~OutputFile();  ///< not committed: removes the temporary file
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+
+  /// Buffered; throws std::runtime_error naming the path and the reason.
+  void Write(std::string_view text);
+  /// For loops that must not throw or allocate: false after the first
+  /// failure, which Commit reports.
+  bool TryWrite(const char* data, std::size_t size) noexcept;
+  /// Flushes, fsyncs, closes and moves the file into place. Throws
+  /// std::runtime_error naming the path and the reason (the temporary file
+  /// is removed; nothing is left at the path).
+  void Commit();
+
+  const std::string& path() const { return path_; }
+  bool failed() const { return error_ != 0; }
+
+ private:
+  bool FlushBuffer() noexcept;
+  [[noreturn]] void Fail(const std::string& what, int err);
+
+  std::string path_, temp_;
+  bool force_;
+  int fd_ = -1;
+  int error_ = 0;         // first write errno
+  std::string error_op_;  // what failed
+  std::vector<char> buffer_;
+  std::size_t used_ = 0;
+};
+
+/// The whole file in one go: OutputFile + Write + Commit.
+void WriteFileAtomic(const std::string& path, std::string_view text, bool force);
+
+/// Moves the finished file `temp` to `path` (the rules above; temp in the
+/// same folder). Throws std::runtime_error naming `path`; temp is left for
+/// the caller to remove.
+void MoveIntoPlace(const std::string& temp, const std::string& path, bool force);
+
+/// A fresh temporary name next to `path` (".NAME.tmp-PID-N").
+std::string TempNameBeside(const std::string& path);
+
+/// fsync of the folder holding `path`, so a rename survives a crash.
+void SyncParentFolder(const std::string& path);
+
+}  // namespace pneuma
