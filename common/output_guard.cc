@@ -1,6 +1,9 @@
 #include "pneuma/common/output_guard.h"
 
+#include "pneuma/common/output_file.h"
+
 #include <fmt/format.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <stdexcept>
@@ -8,26 +11,25 @@
 
 namespace pneuma {
 
-void GuardOutputFile(const std::string& path, bool force) {
-  if (force || path.empty()) return;
-  std::error_code ec;
-  // symlink_status: a dangling link is still something we would write through.
-  if (std::filesystem::exists(std::filesystem::symlink_status(path, ec)))
-    throw std::invalid_argument(fmt::format("{} exists; not overwriting it (pass --force to replace it)", path));
-}
+void GuardOutputFile(const std::string& path, bool force) { CheckOutputPath(path, force); }
 
 void GuardOutputFiles(const std::vector<std::string>& paths, bool force) {
   for (const auto& p : paths) GuardOutputFile(p, force);
 }
 
 void GuardOutputDir(const std::string& dir, const std::vector<std::string>& names, bool force) {
-  if (force || dir.empty()) return;
+  if (dir.empty()) return;
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) == 0 && !S_ISDIR(st.st_mode))
+    throw std::invalid_argument(fmt::format("{}: not a folder; cannot write the output files into it", dir));
   for (const auto& n : names) {
     const std::string path = (std::filesystem::path(dir) / n).string();
-    std::error_code ec;
-    if (std::filesystem::exists(std::filesystem::symlink_status(path, ec)))
+    if (::lstat(path.c_str(), &st) != 0) continue;
+    if (!force)
       throw std::invalid_argument(
           fmt::format("{} exists (output directory {}); not overwriting it (pass --force to replace it)", path, dir));
+    if (!S_ISREG(st.st_mode))
+      throw std::invalid_argument(fmt::format("{} is not a regular file; --force replaces regular files only", path));
   }
 }
 

@@ -9,13 +9,16 @@
 
 namespace pneuma {
 
-/// Throws std::invalid_argument "PATH exists; not overwriting it (pass --force
-/// to replace it)" when `path` exists and !force. An empty path is not an output.
+/// CheckOutputPath (output_file.h): throws std::invalid_argument "PATH exists;
+/// not overwriting it (pass --force to replace it)" when `path` exists and
+/// !force, and also when its folder is missing or, with force, when `path` is
+/// not a regular file. An empty path is not an output.
 void GuardOutputFile(const std::string& path, bool force);
 /// The same for several files.
 void GuardOutputFiles(const std::vector<std::string>& paths, bool force);
 /// An output directory: refused when any of DIR/NAME exists (the files this
-/// command writes there); other files in DIR are not ours and are left alone.
+/// command writes there) and !force, or is not a regular file; other files in
+/// DIR are not ours and are left alone.
 void GuardOutputDir(const std::string& dir, const std::vector<std::string>& names, bool force);
 /// The files `pneuma report` / --report write into their directory.
 const std::vector<std::string>& ReportFileNames();

@@ -9,6 +9,7 @@
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/runners/studies/compare.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/studies/report_runner.h"
 #include "pneuma/runners/studies/result_reader.h"
@@ -27,6 +28,7 @@ struct CompareOptions {
   std::string rule;
   std::string shard = "0/1";
   bool force = false;
+  bool wait = false;
   bool quiet = false;
 };
 
@@ -65,7 +67,12 @@ void RunCompare(const CompareOptions& o) {
   // --out resumes (its documented meaning); the report directory is refused
   // up front, before the study runs, unless --force.
   GuardOutputDir(o.report, ReportFileNames(), o.force);
-  if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+  CheckOutputPath(o.out, true);  // its folder exists; a regular file or nothing (resumed under a lock)
+  run.start_over = o.force;
+  run.wait = o.wait;
+  const auto dir = std::filesystem::path(o.out).parent_path();
+  const std::string winner_path = (dir / "winner.json").string();
+  CheckOutputPath(winner_path, true);  // rewritten every run, but never a device or a folder
 
   std::vector<std::string> skipped;
   const auto entries = EnumerateEntries(spec, &skipped);
@@ -85,11 +92,9 @@ void RunCompare(const CompareOptions& o) {
   fmt::print("{}", FormatTable(rows, rule));
   // winner.json is derived from --out (all of this study's lines in it), so
   // every compare run rewrites it: documented, not guarded.
-  const auto dir = std::filesystem::path(o.out).parent_path();
-  const std::string winner_path = (dir / "winner.json").string();
-  std::ofstream(winner_path) << WinnerJson(rows, rule).dump(2) << "\n";
+  WriteFileAtomic(winner_path, WinnerJson(rows, rule).dump(2) + "\n", /*force=*/true);
   fmt::print("winner file: {}\n", winner_path);
-  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.force));
 }
 
 }  // namespace
@@ -108,7 +113,8 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--rule", o->rule, "Winner rule: best-cost (default) or realtime:BUDGET_MS");
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
   cmd->add_flag("--force", o->force,
-               "Start over: delete an existing --out file instead of resuming, and replace an existing --report");
+               "Start over: empty an existing --out file instead of resuming, and replace an existing --report");
+  cmd->add_flag("--wait", o->wait, "When another run is writing --out, wait for it instead of refusing");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o] { RunCompare(*o); });
 }

@@ -21,7 +21,7 @@ void AddExperimentCommand(CLI::App& app) {
   auto force = std::make_shared<bool>(false);
   cmd->add_flag("--force", *force, "Replace an existing DIR/NAME.jsonl (an experiment's file holds its last run)");
   cmd->callback([o, force] {
-    GuardOutputFile((std::filesystem::path(o->out_dir) / (o->name + ".jsonl")).string(), *force);
+    GuardOutputDir(o->out_dir, {o->name + ".jsonl"}, *force);  // the folder is created if missing
     char self[PATH_MAX];
     const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
     if (n > 0) o->pneuma_binary.assign(self, static_cast<size_t>(n));

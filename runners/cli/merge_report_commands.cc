@@ -6,6 +6,7 @@
 #include <set>
 
 #include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/studies/report_runner.h"
 #include "pneuma/runners/studies/result_io.h"
@@ -52,8 +53,9 @@ void RunMerge(const MergeOptions& o) {
   std::vector<int> missing;
   for (int i = 0; i < static_cast<int>(n_entries); ++i)
     if (!seen.count(i)) missing.push_back(i);
-  if (std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
-  for (const auto& l : merged) AppendJsonLine(o.out, l);
+  OutputFile file(o.out, o.force);  // whole or not at all; --force replaces a regular file only
+  for (const auto& l : merged) file.Write(l.dump() + "\n");
+  file.Commit();
   fmt::print("merge: {} lines into {} ({} duplicates dropped), study has {} entries\n", merged.size(), o.out,
              duplicates, n_entries);
   if (!missing.empty()) {
@@ -87,7 +89,7 @@ void AddReportCommand(CLI::App& app) {
     for (const auto& r : *results)
       if (!std::filesystem::exists(r)) throw std::invalid_argument(fmt::format("{}: no such file", r));
     GuardOutputDir(*out, ReportFileNames(), *force);
-    fmt::print("report: {}\n", MakeReport(*results, *out));
+    fmt::print("report: {}\n", MakeReport(*results, *out, *force));
   });
 }
 

@@ -5,6 +5,7 @@
 
 #include "pneuma/problems/build_problem.h"
 #include "pneuma/problems/problem_file.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/runners/studies/result_io.h"
 #include "pneuma/solvers/registry.h"
@@ -21,6 +22,7 @@ struct SolveOptions {
 };
 
 void RunSolve(const SolveOptions& o) {
+  CheckOutputPath(o.out, true);  // before the solve: its folder exists; appended, so a regular file or nothing
   const ProblemConfig config = ResolveProblem(o.problem);
   const Problem problem = BuildProblem(config);
   auto solver = MakeSolver(o.solver);

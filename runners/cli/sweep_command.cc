@@ -49,13 +49,13 @@ void RunSweepCommand(const SweepOptions& o) {
   ParseShard(o.shard, run.shard_index, run.shard_count);
   if (o.jobs < 1) throw std::invalid_argument("--jobs: expected >= 1");
   GuardOutputDir(o.report, ReportFileNames(), o.force);  // --out resumes; the report is refused up front
-  if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+  run.start_over = o.force;  // the output file is emptied under its lock, never deleted
   const auto entries = EnumerateSweep(spec);
   const RunSummary s = RunSweep(spec, entries, run);
   for (const auto& w : s.warnings) fmt::print(stderr, "sweep: warning: {}\n", w);
   fmt::print("sweep: {} entries in this shard, {} already in {}, {} run, {} not converged\n", s.total, s.already,
              o.out, s.ran, s.failed);
-  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report));
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.force));
 }
 
 }  // namespace

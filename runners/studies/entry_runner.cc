@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "pneuma/common/file_lock.h"
+#include "pneuma/common/input_file.h"
 #include "pneuma/runners/studies/machine_info.h"
 #include "pneuma/runners/studies/progress.h"
 #include "pneuma/runners/studies/result_io.h"
@@ -34,7 +36,13 @@ void ParseShard(const std::string& text, int& index, int& count) {
 RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntry>& entries, const RunOptions& o,
                            const std::function<nlohmann::json(size_t)>& run, const nlohmann::json& common) {
   RunSummary summary;
-  ResultFile existing = ReadResultFile(o.out);
+  FileLock lock(o.out, o.wait);  // held until every line is appended
+  if (o.start_over) lock.Truncate();
+  const std::string text = ReadInputFile(o.out, kMaxResultFileBytes, "results file");
+  if (const std::string why = ExplainNotResumable(text, o.out); !why.empty())
+    throw std::invalid_argument(fmt::format(
+        "{}; refusing to resume into {} (left untouched): pick another --out, or remove the file", why, o.out));
+  ResultFile existing = ParseResultText(text, o.out);
   summary.warnings = existing.warnings;
   // A killed run may have torn its last line: cut it before appending (the
   // reader above already dropped it and said so; its entry runs again).

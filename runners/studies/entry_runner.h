@@ -14,6 +14,8 @@ struct RunOptions {
   int jobs = 1;                       ///< parallel entries (threads)
   int shard_index = 0, shard_count = 1;
   bool progress = true;
+  bool start_over = false;  ///< --force: empty the (locked) output file instead of resuming
+  bool wait = false;        ///< --wait: wait for another run holding the output file instead of refusing
 };
 
 struct RunSummary {
@@ -29,6 +31,9 @@ struct KeyedEntry {
   std::string key;   ///< stable identity across runs
 };
 
+/// The output file is locked for the whole run (common/file_lock.h: a second
+/// run refuses naming the holder's pid, or waits); it is resumed only when it
+/// holds result lines only (ExplainNotResumable), else refused untouched.
 /// run(i) produces the line of entries[i]; `common` fields and key,
 /// entry_index, git_revision, machine, date are added to it.
 RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntry>& entries, const RunOptions& o,

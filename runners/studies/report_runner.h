@@ -6,7 +6,11 @@
 namespace pneuma {
 
 /// Writes DIR/index.html, DIR/report.md and figures; returns the index.html
-/// path. Throws when the script fails (its stderr was passed through).
-std::string MakeReport(const std::vector<std::string>& results, const std::string& out_dir);
+/// path. The script writes into a temporary folder that is moved into place
+/// only when it succeeded (force: replace a report already there). Throws
+/// when it fails, in one line naming DIR, the exit status and the script's
+/// last stderr line; nothing is left in DIR. The script runs as a child that
+/// dies with pneuma (common/child_process.h).
+std::string MakeReport(const std::vector<std::string>& results, const std::string& out_dir, bool force = false);
 
 }  // namespace pneuma

@@ -90,25 +90,35 @@ nlohmann::json FailedResultJson(const std::string& problem, const std::string& s
 
 void AppendJsonLine(const std::string& path, const nlohmann::json& line) {
   const std::string text = line.dump() + "\n";
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK, 0644);
   if (fd < 0) throw std::runtime_error(fmt::format("{}: cannot open for appending: {}", path, std::strerror(errno)));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw std::runtime_error(fmt::format("{}: not a regular file; result lines go into regular files only", path));
+  }
+  // A failed append is undone: the file keeps only whole lines.
+  const auto fail = [&](const char* what, int err) {
+    if (::ftruncate(fd, st.st_size) == 0) ::fsync(fd);
+    ::close(fd);
+    throw std::runtime_error(fmt::format("{}: {}: {} (the line was not added)", path, what, std::strerror(err)));
+  };
   size_t done = 0;
   while (done < text.size()) {
     const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      throw std::runtime_error(fmt::format("{}: write failed: {}", path, std::strerror(err)));
+      fail("write failed", errno);
     }
     done += static_cast<size_t>(n);
   }
-  ::fsync(fd);
-  ::close(fd);
+  if (::fsync(fd) != 0) fail("fsync failed", errno);
+  if (::close(fd) != 0)
+    throw std::runtime_error(fmt::format("{}: close failed: {}", path, std::strerror(errno)));
 }
 
 std::string RepairTornTail(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     if (errno == ENOENT) return {};
     throw std::runtime_error(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
@@ -119,6 +129,7 @@ std::string RepairTornTail(const std::string& path) {
   } closer{fd};
   struct stat st {};
   if (::fstat(fd, &st) != 0) throw std::runtime_error(fmt::format("{}: cannot stat: {}", path, std::strerror(errno)));
+  if (!S_ISREG(st.st_mode)) throw std::runtime_error(fmt::format("{}: not a regular file", path));
   const off_t size = st.st_size;
   if (size == 0) return {};
   // Scan back from the end in blocks for the last newline.

@@ -2,7 +2,8 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
+#include "pneuma/common/input_file.h"
+
 #include <limits>
 
 namespace pneuma {
@@ -80,13 +81,34 @@ ResultFile ParseResultText(const std::string& text, const std::string& origin) {
 }
 
 ResultFile ReadResultFile(const std::string& path) {
-  ResultFile f;
-  std::ifstream in(path);
-  if (!in) return f;
-  std::string line;
+  const auto text = ReadInputFileIfExists(path, kMaxResultFileBytes, "results file");
+  if (!text) return {};
+  return ParseResultText(*text, path);
+}
+
+std::string ExplainNotResumable(const std::string& text, const std::string& origin) {
   std::size_t number = 0;
-  while (std::getline(in, line)) TakeLine(line, path, ++number, f);
-  return f;
+  for (std::size_t pos = 0; pos < text.size();) {
+    const std::size_t nl = text.find('\n', pos);
+    ++number;
+    if (nl == std::string::npos) {
+      // A torn last write starts like every line a writer emits.
+      if (text[pos] == '{') return {};
+      return fmt::format("{}:{}: the unterminated last line is not the start of a Pneuma result line", origin,
+                         number);
+    }
+    const std::string line = text.substr(pos, nl - pos);
+    pos = nl + 1;
+    if (line.empty()) continue;
+    json j;
+    if (!ParseResultLine(line, j))
+      return fmt::format("{}:{}: not a JSON object, so not a Pneuma result line", origin, number);
+    if (const std::string why = ExplainResultLine(j); !why.empty())
+      return fmt::format("{}:{}: not a Pneuma result line: {}", origin, number, why);
+    for (const char* k : {"solver", "problem", "status"})
+      if (!j.contains(k)) return fmt::format("{}:{}: not a Pneuma result line: no '{}'", origin, number, k);
+  }
+  return {};
 }
 
 }  // namespace pneuma

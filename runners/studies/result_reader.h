@@ -17,10 +17,16 @@ struct ResultFile {
   std::vector<std::string> warnings;  ///< "FILE:LINE: dropped ..." for unreadable lines
 };
 
-/// Missing file -> empty result (nothing done yet). Unparsable lines are
+/// Missing file -> empty result (nothing done yet). Anything but a regular
+/// file, or one above kMaxResultFileBytes (common/input_file.h), throws. Unparsable lines are
 /// dropped with a warning; so is a line that is not a JSON object, or one
 /// whose fields the readers use have the wrong type (ExplainResultLine).
 ResultFile ReadResultFile(const std::string& path);
+/// Why `text` (a file's contents) must not be resumed into, or "" when it
+/// may: every complete line must be a result line (a JSON object with solver,
+/// problem and status that ExplainResultLine accepts) or empty; an
+/// unterminated last line must at least start like one (a torn write).
+std::string ExplainNotResumable(const std::string& text, const std::string& origin);
 /// The same from the text of a file; `origin` names it in the warnings.
 ResultFile ParseResultText(const std::string& text, const std::string& origin);
 
