@@ -18,6 +18,7 @@
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/sim/in_process_driver.h"
 #include "pneuma/hardware/protocol/rate_limiter.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/hardware/sim/rig_log.h"
 #include "pneuma/hardware/sim/sim_rig.h"
 #include "pneuma/hardware/protocol/udp.h"
@@ -326,8 +327,8 @@ void RigRun::Finish() {
   if (log_) {
     const RigSensors& sensors = rig_->sensors();
     log_->Append(static_cast<double>(sensors.t_ns) / 1e9, applied_, sensors);
-    log_->Flush();
     s_.log_rows = log_->rows();
+    log_->Commit();  // a failed write ends the run with an error naming the file
   }
   s_.watchdog_trips = watchdog_->trips();
   s_.integration_failures = rig_->integration_failures();
@@ -373,7 +374,7 @@ int RigRun::Run() {
     watchdog_ = std::make_unique<DriverWatchdog>(o_.watchdog);
     watchdog_faults_ = RateLimiter(static_cast<std::int64_t>(o_.watchdog_fault_interval_s * 1e9));
     socket_ = std::make_unique<UdpSocket>(o_.bind);
-    if (!o_.log_dir.empty()) log_ = std::make_unique<RigLog>(o_.log_dir, o_.config.n_act);
+    if (!o_.log_dir.empty()) log_ = std::make_unique<RigLog>(o_.log_dir, o_.config.n_act, o_.force);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "pneuma rig: error: %s\n", e.what());
     return kRigExitBadInput;
@@ -545,10 +546,10 @@ int RunRig(const RigOptions& options, RigSummary* summary) {
   if (ran && code == kRigExitOk) {
     if (!options.quiet) PrintSummary(s);
     if (!options.summary_path.empty()) {
-      std::ofstream out(options.summary_path);
-      out << RigSummaryJson(s) << "\n";
-      if (!out) {
-        std::fprintf(stderr, "pneuma rig: error: cannot write the summary to '%s'\n", options.summary_path.c_str());
+      try {
+        WriteFileAtomic(options.summary_path, RigSummaryJson(s) + "\n", options.force);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "pneuma rig: error: %s\n", e.what());
         return kRigExitRuntimeError;
       }
     }

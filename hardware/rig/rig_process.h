@@ -41,6 +41,7 @@ struct RigOptions {
   std::int64_t ticks = 0;                   ///< stop after this many ticks (0: no limit); the first limit wins
   std::string log_dir;                      ///< per-actuator CSV logs here (empty: none)
   std::string summary_path;                 ///< the summary as JSON here (empty: none)
+  bool force = false;                       ///< the log and summary may replace regular files
   double hello_interval_s = 0.5;            ///< HELLO retry period [s]
   double hello_timeout_s = 10.0;            ///< give up waiting for the HELLO reply [s]
   double tick_timeout_s = 1.0;              ///< lockstep: wait for a COMMAND at most this long per tick [s]

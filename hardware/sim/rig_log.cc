@@ -1,8 +1,7 @@
 #include "pneuma/hardware/sim/rig_log.h"
 
-#include <cerrno>
 #include <charconv>
-#include <cstring>
+#include <cstdio>
 #include <filesystem>
 #include <stdexcept>
 #include <system_error>
@@ -26,32 +25,19 @@ std::string RigLog::FileName(int i) {
   return name;
 }
 
-RigLog::RigLog(const std::string& dir, int n_act) {
+RigLog::RigLog(const std::string& dir, int n_act, bool force) {
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("rig log: cannot create directory '" + dir + "': " + ec.message());
   files_.reserve(n_act);
-  buffers_.reserve(n_act);
   for (int i = 0; i < n_act; ++i) {
-    const std::string path = (fs::path(dir) / FileName(i)).string();
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) {
-      const int err = errno;
-      for (std::FILE* g : files_) std::fclose(g);
-      files_.clear();
-      throw std::runtime_error("rig log: cannot open '" + path + "': " + std::strerror(err));
-    }
-    buffers_.emplace_back(kFileBuffer);
-    std::setvbuf(f, buffers_.back().data(), _IOFBF, kFileBuffer);
-    files_.push_back(f);
-    std::fprintf(f, "%s\n", kHeader);
+    files_.push_back(std::make_unique<OutputFile>((fs::path(dir) / FileName(i)).string(), force));
+    files_.back()->Write(std::string(kHeader) + "\n");
   }
 }
 
-RigLog::~RigLog() {
-  for (std::FILE* f : files_) std::fclose(f);
-}
+RigLog::~RigLog() = default;
 
 bool RigLog::Append(double t_s, const double* u, const RigSensors& s) {
   bool ok = true;
@@ -73,16 +59,15 @@ bool RigLog::Append(double t_s, const double* u, const RigSensors& s) {
     *p++ = ',';
     p = Put(p, end, s.p_r);
     *p++ = '\n';
-    const std::size_t len = static_cast<std::size_t>(p - line);
-    if (std::fwrite(line, 1, len, files_[i]) != len) ok = false;
+    if (!files_[i]->TryWrite(line, static_cast<std::size_t>(p - line))) ok = false;
   }
   ++rows_;
   if (!ok) ++write_errors_;
   return ok;
 }
 
-void RigLog::Flush() {
-  for (std::FILE* f : files_) std::fflush(f);
+void RigLog::Commit() {
+  for (auto& f : files_) f->Commit();  // the first failure throws; the rest are removed unwritten
 }
 
 }  // namespace pneuma

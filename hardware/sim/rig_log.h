@@ -5,9 +5,11 @@
 // sent in that tick's STATE). Rows are formatted into fixed buffers with
 // shortest round-trip decimals: appending never allocates.
 #include <cstdint>
-#include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "pneuma/common/output_file.h"
 
 #include "pneuma/hardware/sim/sim_rig.h"
 
@@ -15,11 +17,11 @@ namespace pneuma {
 
 class RigLog {
  public:
-  /// Creates dir (and its parents) and opens one file per actuator,
-  /// replacing files of the same name. Throws std::runtime_error naming the
-  /// path that failed.
-  RigLog(const std::string& dir, int n_act);
-  ~RigLog();  ///< flushes and closes
+  /// Creates dir (and its parents) and one temporary file per actuator
+  /// beside its final name (common/output_file.h). Throws std::runtime_error
+  /// naming the path that failed.
+  RigLog(const std::string& dir, int n_act, bool force = false);
+  ~RigLog();  ///< not committed: the temporary files are removed
   RigLog(const RigLog&) = delete;
   RigLog& operator=(const RigLog&) = delete;
 
@@ -28,17 +30,19 @@ class RigLog {
   static constexpr const char* kHeader = "t,u,p,v,v_dot,p_c,p_r";
 
   /// One row per actuator: t [s], u[i] [V] and the readings of s. Returns
-  /// false (and counts it) when a write fails.
+  /// false (and counts it) when a write fails; Commit then reports it.
   bool Append(double t_s, const double* u, const RigSensors& s);
-  void Flush();
+  /// Checks every write through fsync and close and moves the files into
+  /// place. Throws std::runtime_error naming the file and the reason (no log
+  /// file is left then).
+  void Commit();
 
   int n_act() const { return static_cast<int>(files_.size()); }
   std::uint64_t rows() const { return rows_; }  ///< rows per file
   std::uint64_t write_errors() const { return write_errors_; }
 
  private:
-  std::vector<std::FILE*> files_;
-  std::vector<std::vector<char>> buffers_;  // stdio buffers, owned here
+  std::vector<std::unique_ptr<OutputFile>> files_;
   std::uint64_t rows_ = 0;
   std::uint64_t write_errors_ = 0;
 };

@@ -73,6 +73,7 @@ void AddExciteCommand(CLI::App& app) {
   cmd->callback([o] {
     // Before binding the socket: a refusal must not leave a driver waiting.
     GuardOutputFiles(sysid::ExciteOutputPaths(o->run.out, o->run.n_act), o->force);
+    o->run.force = o->force;
     o->run.plan.kind = sysid::ParseExcitationKind(o->plan);
     o->run.plan.steps.shuffle = !o->no_shuffle;
     sysid::ExciteController controller(o->run);

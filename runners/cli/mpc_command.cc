@@ -15,6 +15,7 @@
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/pidf_controller.h"
@@ -112,6 +113,7 @@ void RunMpc(const MpcOptions& o) {
   lo.duration_s = o.duration;
   lo.rate_hz = o.rate;
   lo.log_path = o.log;
+  lo.force = o.force;
   lo.synchronous_planning = o.sync;
   lo.stop = &g_stop;
   lo.rt_priority = o.rt_priority;
@@ -149,7 +151,7 @@ void RunMpc(const MpcOptions& o) {
              s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.reply_scheduling, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
              s.faults_suppressed, s.faults_received);
   std::cout << j.dump() << std::endl;
-  if (!o.summary.empty()) std::ofstream(o.summary) << j.dump(2) << "\n";
+  if (!o.summary.empty()) WriteFileAtomic(o.summary, j.dump(2) + "\n", o.force);
 }
 
 }  // namespace

@@ -65,6 +65,7 @@ void RunRigCommand(const RigCliOptions& o) {
   r.ticks = o.ticks;
   r.log_dir = o.log_dir;
   r.summary_path = o.summary_path;
+  r.force = o.force;
   r.hello_timeout_s = o.hello_timeout_s;
   r.tick_timeout_s = o.tick_timeout_s;
   r.quiet = o.quiet;

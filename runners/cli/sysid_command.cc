@@ -66,6 +66,7 @@ void AddSysidCommand(CLI::App& app) {
     // Refused before the (long) fit, not after it.
     GuardOutputFile(o->run.out, o->force);
     GuardOutputDir(o->run.report_dir, {"fit.json", "index.html", "report.md"}, o->force);
+    o->run.force = o->force;
     o->run.model = sysid::ParseSysidModel(o->model);
     if (o->input_delay == "auto") {
       o->run.auto_input_delay = true;

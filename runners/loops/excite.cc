@@ -84,7 +84,7 @@ ExciteSummary ExciteController::Run() {
     for (int i = 0; i < n; ++i) {
       auto& L = logs[static_cast<std::size_t>(i)];
       L.source = sum.files[static_cast<std::size_t>(i)];
-      WriteLogCsv(L.source, L);
+      WriteLogCsv(L.source, L, o.force);
       rows = std::max<std::uint64_t>(rows, L.size());
     }
     sum.rows = rows;

@@ -38,6 +38,7 @@
 namespace pneuma::sysid {
 
 struct ExciteOptions {
+  bool force = false;  ///< the logs may replace regular files
   std::string listen = "udp://127.0.0.1:0";  ///< the controller socket (port 0: ephemeral)
   ExcitationSettings plan;   ///< actuator i uses seed plan.seed + i
   int n_act = 1;             ///< actuators, must equal the driver's

@@ -1,3 +1,4 @@
+#include "pneuma/common/output_file.h"
 #include "pneuma/runners/loops/udp_loop.h"
 
 #include <fmt/format.h>
@@ -307,8 +308,7 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
     summary.angle_max_error_rad.push_back(e.max_abs);
   }
   if (!o.log_path.empty()) {
-    std::ofstream log(o.log_path);
-    if (!log) throw std::runtime_error(fmt::format("{}: cannot write the tick log", o.log_path));
+    OutputFile log(o.log_path, o.force);
     for (size_t i = 0; i < ticks.size(); ++i) {
       const TickRecord& tr = ticks[i];
       nlohmann::json j = {{"seq", tr.seq},           {"t", tr.t},
@@ -325,8 +325,9 @@ UdpLoopSummary RunUdpController(Controller& c, const UdpLoopOptions& o) {
         j["th_rad"] = std::vector<float>(tick_th.begin() + i * nj, tick_th.begin() + (i + 1) * nj);
         j["thdes_rad"] = std::vector<float>(tick_thdes.begin() + i * nj, tick_thdes.begin() + (i + 1) * nj);
       }
-      log << j.dump() << "\n";
+      log.Write(j.dump() + "\n");
     }
+    log.Commit();
   }
   return summary;
 }

@@ -19,6 +19,7 @@ struct UdpLoopOptions {
   double rate_hz = 200;         ///< announced in HELLO replies; deadline for reply latency
   double settle_s = 0.25;       ///< tracking metrics skip the run's first settle_s of plant time
   std::string log_path;         ///< per-tick JSONL log (written at the end)
+  bool force = false;           ///< the log may replace a regular file
   bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
   const std::atomic<bool>* stop = nullptr;
   /// SCHED_FIFO priority of the reply thread (the caller's), 1..99; 0 keeps

@@ -11,6 +11,9 @@
 #include <string_view>
 #include <system_error>
 
+#include "pneuma/common/input_file.h"
+#include "pneuma/common/output_file.h"
+
 namespace pneuma::sysid {
 namespace {
 
@@ -173,17 +176,16 @@ SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::si
 }
 
 SysidLog ReadLogCsv(const std::string& path, std::size_t min_rows) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw LogError(fmt::format("{}: cannot open the log", path));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw LogError(fmt::format("{}: cannot read the log", path));
-  return ParseLogCsv(ss.str(), path, min_rows);
+  std::string text;
+  try {
+    text = ReadInputFile(path, kMaxLogFileBytes, "log");  // regular files only, size capped
+  } catch (const InputFileError& e) {
+    throw LogError(e.what());
+  }
+  return ParseLogCsv(text, path, min_rows);
 }
 
-void WriteLogCsv(const std::string& path, const SysidLog& log) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw LogError(fmt::format("{}: cannot open for writing", path));
+void WriteLogCsv(const std::string& path, const SysidLog& log, bool force) {
   std::string s = "t,u,p,v,v_dot,p_c,p_r\n";
   s.reserve(log.size() * 96 + 32);
   char buf[64];
@@ -195,9 +197,11 @@ void WriteLogCsv(const std::string& path, const SysidLog& log) {
       s += c + 1 < kNumColumns ? ',' : '\n';
     }
   }
-  out << s;
-  out.flush();
-  if (!out) throw LogError(fmt::format("{}: write failed", path));
+  try {
+    WriteFileAtomic(path, s, force);
+  } catch (const std::runtime_error& e) {
+    throw LogError(e.what());
+  }
 }
 
 }  // namespace pneuma::sysid

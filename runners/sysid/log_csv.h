@@ -60,11 +60,14 @@ struct SysidLog {
 /// (line), or fewer than min_rows rows.
 SysidLog ParseLogCsv(const std::string& text, const std::string& origin, std::size_t min_rows = kMinLogRows);
 
-/// Reads and parses a file (LogError also when it cannot be read).
+/// Reads and parses a file (LogError also when it cannot be read, is not a
+/// regular file or exceeds kMaxLogFileBytes, common/input_file.h).
 SysidLog ReadLogCsv(const std::string& path, std::size_t min_rows = kMinLogRows);
 
 /// Writes the header `t,u,p,v,v_dot,p_c,p_r` and every row with shortest
-/// round-trip decimals. Throws LogError naming the path when writing fails.
-void WriteLogCsv(const std::string& path, const SysidLog& log);
+/// round-trip decimals, whole or not at all (common/output_file.h; force
+/// replaces a regular file only). Throws LogError naming the path and the
+/// reason when writing fails.
+void WriteLogCsv(const std::string& path, const SysidLog& log, bool force = false);
 
 }  // namespace pneuma::sysid

@@ -3,8 +3,9 @@
 #include <fmt/format.h>
 
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
+
+#include "pneuma/common/output_file.h"
 
 namespace pneuma::sysid {
 namespace {
@@ -54,16 +55,12 @@ std::string ThinPlateProblemYaml(const ThinPlateParams& t, double volume_cm3, do
   return y;
 }
 
-void WriteTextFile(const std::string& path, const std::string& text) {
+void WriteTextFile(const std::string& path, const std::string& text, bool force) {
   namespace fs = std::filesystem;
   const fs::path p(path);
   std::error_code ec;
   if (p.has_parent_path()) fs::create_directories(p.parent_path(), ec);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error(fmt::format("{}: cannot open for writing", path));
-  out << text;
-  out.flush();
-  if (!out) throw std::runtime_error(fmt::format("{}: write failed", path));
+  WriteFileAtomic(path, text, force);
 }
 
 }  // namespace pneuma::sysid

@@ -33,7 +33,9 @@ std::string ParametricParamsYaml(const ParametricParams& params, const std::vect
 std::string ThinPlateProblemYaml(const ThinPlateParams& params, double volume_cm3, double pc_kpa, double pr_kpa,
                                  const std::vector<std::string>& comments);
 
-/// Writes text to path (creating parent directories); throws std::runtime_error naming the path.
-void WriteTextFile(const std::string& path, const std::string& text);
+/// Writes text to path whole or not at all (creating parent directories;
+/// common/output_file.h: force replaces a regular file only); throws
+/// std::runtime_error naming the path and the reason.
+void WriteTextFile(const std::string& path, const std::string& text, bool force = false);
 
 }  // namespace pneuma::sysid

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "pneuma/common/child_process.h"
 #include "pneuma/models/chamber.h"
 #include "pneuma/runners/sysid/params_output.h"
 #include "pneuma/runners/sysid/sysid_run.h"
@@ -76,7 +77,7 @@ double ThinPlateSteady(const ThinPlateChamber& ch, double u, double p_c, double 
 }
 
 std::string Write(const std::string& dir, const std::string& name, const std::string& text) {
-  WriteTextFile((fs::path(dir) / name).string(), text);
+  WriteTextFile((fs::path(dir) / name).string(), text, /*force=*/true);  // the guard checked fit.json up front
   return name;
 }
 
@@ -226,15 +227,10 @@ std::string RunSysidReportScript(const std::string& dir) {
   }
   if (!fs::exists(script))
     throw std::runtime_error(fmt::format("sysid report script not found at {} (set PNEUMA_REPORTS_DIR)", script));
-  const auto quote = [](const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-  };
-  const std::string cmd = "/usr/bin/python3 " + quote(script) + " " + quote(dir) + " >/dev/null";
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0)
-    throw std::runtime_error(fmt::format("sysid report failed (exit {}): {}", WEXITSTATUS(rc), cmd));
+  // A child that dies with pneuma and gets its SIGINT / SIGTERM (common/child_process.h).
+  ChildProcess child({"/usr/bin/python3", script, dir}, ChildOptions{true, ""});
+  if (const int status = child.Wait(); status != 0)
+    throw std::runtime_error(fmt::format("sysid report into {} failed ({})", dir, DescribeWaitStatus(status)));
   return (fs::path(dir) / "index.html").string();
 }
 

@@ -246,7 +246,7 @@ SysidOutcome RunSysid(const SysidOptions& o) {
     for (const auto& n : t.notes) comments.push_back(n);
     out.params_text = ThinPlateProblemYaml(t.params, vol_cm3, pc * 1e-3, pr * 1e-3, comments);
   }
-  if (!o.out.empty()) WriteTextFile(o.out, out.params_text);
+  if (!o.out.empty()) WriteTextFile(o.out, out.params_text, o.force);
   if (!o.report_dir.empty()) {
     WriteSysidReportData(out, o, o.report_dir);
     if (o.run_report_script) out.report_index = RunSysidReportScript(o.report_dir);

@@ -25,6 +25,7 @@ const char* SysidModelName(SysidModel model);      ///< "thinplate", "parametric
 SysidModel ParseSysidModel(const std::string& name);  ///< throws std::invalid_argument
 
 struct SysidOptions {
+  bool force = false;  ///< --out and the report files may replace regular files
   /// Log files; "steps:FILE", "sweep:FILE", "random:FILE" name the experiment
   /// kind instead of classifying the command (log_csv.h, excitation.h).
   std::vector<std::string> logs;
