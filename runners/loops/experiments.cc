@@ -6,10 +6,12 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <thread>
 
+#include "pneuma/common/child_process.h"
 #include "pneuma/hardware/sim/rig_config.h"
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/studies/machine_info.h"
@@ -141,35 +143,29 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   auto solver = MakeSolver(o.solver);
   solver->Set("threads", "2");
   MpcController mpc(cfg, std::move(solver), MpcSettings{});
+  // The rig, a separate process, is started once the controller is bound,
+  // from this (the main) thread: it dies with pneuma, even on SIGKILL
+  // (common/child_process.h), and ends with the loop.
   struct Ctx {
-    std::atomic<int> port{0};
-  } ctx;
+    const ExperimentOptions* o;
+    double duration;
+    std::unique_ptr<ChildProcess> rig;
+  } ctx{&o, duration, nullptr};
   UdpLoopOptions lo;
   lo.listen = "udp://127.0.0.1:0";
   lo.duration_s = duration;
   lo.rate_hz = 200;
   lo.rt_priority = 20;  // as `pneuma mpc` (a warning without the privilege)
-  lo.on_bound = [](int port, void* c) { static_cast<Ctx*>(c)->port = port; };
+  lo.on_bound = [](int port, void* c) {
+    auto& x = *static_cast<Ctx*>(c);
+    const std::string bin = x.o->pneuma_binary;
+    x.rig = std::make_unique<ChildProcess>(std::vector<std::string>{
+        bin, "rig", "--controller", fmt::format("udp://127.0.0.1:{}", port), "--n-act", "40", "--mode", "hand",
+        "--rate", "200", "--duration", fmt::format("{}", x.duration), "--quiet"});
+  };
   lo.on_bound_ctx = &ctx;
-  // The rig, a separate process, is started once the controller is bound.
-  pid_t rig = -1;
-  std::thread launcher([&] {
-    while (ctx.port == 0) usleep(1000);
-    const std::string url = fmt::format("udp://127.0.0.1:{}", ctx.port);
-    const std::string dur = fmt::format("{}", duration);
-    rig = fork();
-    if (rig == 0) {
-      execl(o.pneuma_binary.c_str(), o.pneuma_binary.c_str(), "rig", "--controller", url.c_str(), "--n-act", "40",
-            "--mode", "hand", "--rate", "200", "--duration", dur.c_str(), "--quiet", static_cast<char*>(nullptr));
-      _exit(127);
-    }
-  });
   const UdpLoopSummary s = RunUdpController(mpc, lo);
-  launcher.join();
-  if (rig > 0) {
-    int status = 0;
-    waitpid(rig, &status, 0);
-  }
+  if (ctx.rig) ctx.rig->Terminate();  // the loop ended (its duration, or a signal): the rig ends with it
   nlohmann::json j = s.ToJson();
   j["experiment"] = "hand";
   j["problem"] = cfg.name;
