@@ -68,6 +68,17 @@ set_tests_properties(runners.kill_resume PROPERTIES LABELS runners TIMEOUT 600)
 # Output files are never silently overwritten (--force replaces); params_file paths.
 add_test(NAME runners.output_guard COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/output_guard_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.output_guard PROPERTIES LABELS runners TIMEOUT 600)
+
+# Issue 16: the fault-injecting write (LD_PRELOAD, test-only), the reliability
+# scenarios and the property test over every file-writing command.
+add_library(pneuma_fault_write MODULE ${CMAKE_CURRENT_SOURCE_DIR}/support/fault_write.cc)
+target_link_libraries(pneuma_fault_write PRIVATE ${CMAKE_DL_LIBS})
+add_test(NAME runners.reliability COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/reliability_test.sh
+         $<TARGET_FILE:pneuma> $<TARGET_FILE:pneuma_fault_write>)
+set_tests_properties(runners.reliability PROPERTIES LABELS "runners;reliability" TIMEOUT 600)
+add_test(NAME runners.fault_property COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/fault_property_test.sh
+         $<TARGET_FILE:pneuma> $<TARGET_FILE:pneuma_fault_write>)
+set_tests_properties(runners.fault_property PROPERTIES LABELS "runners;reliability" TIMEOUT 900)
 # Fault-injection soak of the control loop: rig and mpc through `pneuma relay` (~60 s; SOAK_SECONDS=N for longer).
 add_test(NAME runners.fault_soak COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/fault_soak_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.fault_soak PROPERTIES LABELS runners TIMEOUT 900)
