@@ -33,7 +33,7 @@ const char* KindName(mode_t m) {
 }
 
 std::string NotRegular(const std::string& path, mode_t m) {
-  return fmt::format("{} is {}; --force replaces regular files only (refused, left as it is)", path, KindName(m));
+  return fmt::format("{} is {}; only a regular file is ever replaced, even with --force (refused, left as it is)", path, KindName(m));
 }
 
 bool WriteAll(int fd, const char* data, std::size_t size) noexcept {
