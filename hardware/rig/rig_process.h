@@ -50,6 +50,7 @@ struct RigOptions {
   std::string log_dir;                      ///< per-actuator CSV logs here (empty: none)
   std::string summary_path;                 ///< the summary as JSON here (empty: none)
   std::string key_file;                     ///< authenticate the link with this key (empty: no key)
+  bool force = false;                       ///< the log and summary may replace regular files
   double hello_interval_s = 0.5;            ///< HELLO retry period, and the reconnect limit [s]
   double hello_timeout_s = 10.0;            ///< give up waiting for the HELLO reply [s]
   double tick_timeout_s = 1.0;              ///< lockstep: wait for a COMMAND at most this long per tick [s]

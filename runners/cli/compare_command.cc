@@ -10,6 +10,7 @@
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/runners/studies/compare.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/studies/report_runner.h"
 #include "pneuma/runners/studies/result_io.h"
@@ -29,6 +30,7 @@ struct CompareOptions {
   std::string rule;
   std::string shard = "0/1";
   bool force = false;
+  bool wait = false;
   bool quiet = false;
 };
 
@@ -65,9 +67,14 @@ void RunCompare(const CompareOptions& o) {
   run.progress = !o.quiet;
   ParseShard(o.shard, run.shard_index, run.shard_count);
   // --out resumes (its documented meaning) and the report is derived from it:
-  // a rerun refreshes both; --force starts over.
-  if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+  // a rerun refreshes both; --force starts over (the file is emptied under its
+  // lock, never deleted). Folders are created as needed.
   CreateParentFolder(o.out);
+  CheckOutputPath(o.out, true);  // a regular file or nothing (resumed under a lock)
+  run.start_over = o.force;
+  run.wait = o.wait;
+  const std::string winner_path = WinnerPathFor(o.out);
+  CheckOutputPath(winner_path, true);  // rewritten every run, but never a device or a folder
 
   std::vector<SkippedPair> skipped;
   const auto entries = EnumerateEntries(spec, &skipped);
@@ -100,11 +107,12 @@ void RunCompare(const CompareOptions& o) {
   fmt::print("{}", FormatTable(cands, rule));
   // The winner file is derived from --out (all of this study's lines in it), so
   // every compare run rewrites it: documented, not guarded.
-  const std::string winner_path = WinnerPathFor(o.out);
   const nlohmann::json study = {{"name", spec.name}, {"hash", hash}, {"results", o.out}};
-  std::ofstream(winner_path) << WinnerFileJson(cands, rule, spec.feasibility_tolerance, study).dump(2) << "\n";
+  WriteFileAtomic(winner_path, WinnerFileJson(cands, rule, spec.feasibility_tolerance, study).dump(2) + "\n",
+                  /*force=*/true);
   fmt::print("winner file: {}\n", winner_path);
-  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.pareto));
+  // The report is derived from --out: every run replaces it whole.
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.pareto, /*force=*/true));
 }
 
 }  // namespace
@@ -124,7 +132,8 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--rule", o->rule, "Winner rule: best-cost (default) or realtime:BUDGET_MS");
   cmd->add_option("--shard", o->shard, "Run only slice I of N (I/N)");
   cmd->add_flag("--force", o->force,
-               "Start over: delete an existing --out file instead of resuming");
+               "Start over: empty an existing --out file instead of resuming");
+  cmd->add_flag("--wait", o->wait, "When another run is writing --out, wait for it instead of refusing");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o] { RunCompare(*o); });
 }

@@ -19,6 +19,7 @@
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
 #include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/control/deploy_config.h"
 #include "pneuma/runners/control/mpc_controller.h"
@@ -154,6 +155,7 @@ void RunMpc(const MpcOptions& o) {
   if (const std::string w = UnauthenticatedBindWarning("mpc", listen, !o.key_file.empty()); !w.empty())
     fmt::print(stderr, "{}\n", w);
   lo.log_path = o.log;
+  lo.force = o.force;
   lo.synchronous_planning = o.sync;
   lo.stop = StopSignals::flag();
   lo.rt_priority = o.rt_priority;
@@ -192,7 +194,7 @@ void RunMpc(const MpcOptions& o) {
              s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.reply_scheduling, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
              s.faults_suppressed, s.faults_received);
   std::cout << j.dump() << std::endl;
-  if (!o.summary.empty()) std::ofstream(o.summary) << j.dump(2) << "\n";
+  if (!o.summary.empty()) WriteFileAtomic(o.summary, j.dump(2) + "\n", o.force);
 }
 
 }  // namespace

@@ -74,7 +74,7 @@ void AddRelayCommand(CLI::App& app) {
   cmd->callback([o, force] {
     GuardOutputFile(o->summary_path, *force);
     const int code = RunRelay(*o);
-    if (code != kRelayExitOk) throw CLI::RuntimeError(code);  // RunRelay already printed why
+    if (code != kRelayExitOk) throw ExitWith{code};  // RunRelay already printed why
   });
 }
 

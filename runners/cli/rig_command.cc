@@ -68,6 +68,7 @@ void RunRigCommand(const RigCliOptions& o) {
   r.ticks = o.ticks;
   r.log_dir = o.log_dir;
   r.summary_path = o.summary_path;
+  r.force = o.force;
   r.hello_timeout_s = o.hello_timeout_s;
   r.tick_timeout_s = o.tick_timeout_s;
   r.quiet = o.quiet;
@@ -80,7 +81,7 @@ void RunRigCommand(const RigCliOptions& o) {
     // a bad --bind: RunRig refuses it with its own message
   }
   const int code = RunRig(r);
-  if (code != kRigExitOk) throw CLI::RuntimeError(code);  // RunRig already printed why
+  if (code != kRigExitOk) throw ExitWith{code};  // RunRig already printed why
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include "pneuma/problems/build_problem.h"
 #include "pneuma/problems/problem_file.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/runners/studies/result_io.h"
 #include "pneuma/runners/studies/winner.h"
@@ -37,7 +38,8 @@ void PrintSummary(const nlohmann::json& line) {
 }
 
 void RunSolve(const SolveOptions& o) {
-  if (!o.out.empty()) CheckWritable(o.out, "--out");
+  if (!o.out.empty()) CheckWritable(o.out, "--out");  // its folder is created; a directory is refused
+  CheckOutputPath(o.out, true);  // appended, so a regular file or nothing
   const ProblemConfig config = ResolveProblem(o.problem);
   const Problem problem = BuildProblem(config);
   auto solver = MakeSolver(o.solver);

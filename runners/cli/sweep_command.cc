@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pneuma/runners/cli/commands.h"
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
 #include "pneuma/runners/studies/report_runner.h"
 #include "pneuma/runners/studies/result_reader.h"
@@ -57,7 +58,7 @@ void WriteWinnerFile(const SweepSpec& spec, const RankRule& rule, const std::str
   const nlohmann::json study = {{"name", spec.study.name}, {"hash", hash}, {"results", out}, {"origin", spec.origin}};
   const nlohmann::json file = WinnerFileJson(cands, rule, spec.study.feasibility_tolerance, study);
   const std::string path = WinnerPathFor(out);
-  std::ofstream(path) << file.dump(2) << "\n";
+  WriteFileAtomic(path, file.dump(2) + "\n", /*force=*/true);  // derived from --out: rewritten every run
   for (const auto& [problem, w] : file["winners"].items())
     fmt::print("winner ({}): {}: {}\n", rule.text, problem,
                std::find_if(cands.begin(), cands.end(), [&](const Candidate& c) {
@@ -82,16 +83,17 @@ void RunSweepCommand(const SweepOptions& o) {
   ParseShard(o.shard, run.shard_index, run.shard_count);
   if (o.jobs < 1) throw std::invalid_argument("--jobs: expected >= 1");
   const RankRule rule = RankRule::Parse(SweepRule(spec, o.rule));
-  // --out resumes and the report is derived from it: a rerun refreshes both.
-  if (o.force && std::filesystem::exists(o.out)) std::filesystem::remove(o.out);
+  // --out resumes and the report is derived from it: a rerun refreshes both;
+  // --force empties the output file under its lock, never deletes it.
   CreateParentFolder(o.out);
+  run.start_over = o.force;
   const auto entries = EnumerateSweep(spec);
   const RunSummary s = RunSweep(spec, entries, run);
   for (const auto& w : s.warnings) fmt::print(stderr, "sweep: warning: {}\n", w);
   fmt::print("sweep: {} entries{}, {} already in {}, {} run, {} not converged\n", s.total,
              run.shard_count > 1 ? " in this shard" : "", s.already, o.out, s.ran, s.failed);
   WriteWinnerFile(spec, rule, o.out);
-  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.pareto));
+  if (!o.report.empty()) fmt::print("report: {}\n", MakeReport({o.out}, o.report, o.pareto, /*force=*/true));
 }
 
 }  // namespace

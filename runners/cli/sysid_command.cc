@@ -65,9 +65,10 @@ void AddSysidCommand(CLI::App& app) {
   cmd->add_flag("--force", o->force, "Replace an existing --out file and --report directory contents");
   cmd->callback([o] {
     // Refused before the (long) fit, not after it.
+    CheckWritable(o->run.out, "--out");  // its folder is created; an unwritable path is refused now
     GuardOutputFile(o->run.out, o->force);
     GuardOutputDir(o->run.report_dir, {"fit.json", "index.html", "report.md"}, o->force);
-    CheckWritable(o->run.out, "--out");  // its folder is created; an unwritable path is refused now
+    o->run.force = o->force;
     o->run.model = sysid::ParseSysidModel(o->model);
     if (o->input_delay == "auto") {
       o->run.auto_input_delay = true;

@@ -1,3 +1,4 @@
+#include "pneuma/common/output_file.h"
 #include "pneuma/runners/loops/udp_loop.h"
 
 #include <fmt/format.h>
@@ -366,8 +367,7 @@ void UdpControllerLoop::Summarize() {
 
 void UdpControllerLoop::WriteLog() const {
   if (o_.log_path.empty()) return;
-  std::ofstream log(o_.log_path);
-  if (!log) throw std::runtime_error(fmt::format("{}: cannot write the tick log", o_.log_path));
+  OutputFile log(o_.log_path, o_.force);  // whole or nothing (common/output_file.h)
   const size_t n = static_cast<size_t>(n_), nj = static_cast<size_t>(nj_);
   for (size_t i = 0; i < ticks_.size(); ++i) {
     const TickRecord& tr = ticks_[i];
@@ -382,8 +382,9 @@ void UdpControllerLoop::WriteLog() const {
       j["th_rad"] = std::vector<float>(tick_th_.begin() + i * nj, tick_th_.begin() + (i + 1) * nj);
       j["thdes_rad"] = std::vector<float>(tick_thdes_.begin() + i * nj, tick_thdes_.begin() + (i + 1) * nj);
     }
-    log << j.dump() << "\n";
+    log.Write(j.dump() + "\n");
   }
+  log.Commit();
 }
 
 }  // namespace

@@ -291,7 +291,7 @@ std::string ThinPlateParamsText(const SysidOutcome& out, const CommonComments& c
 }
 
 void WriteOutputs(const SysidOptions& o, SysidOutcome& out) {
-  if (!o.out.empty()) WriteTextFile(o.out, out.params_text);
+  if (!o.out.empty()) WriteTextFile(o.out, out.params_text, o.force);
   if (!o.report_dir.empty()) {
     WriteSysidReportData(out, o, o.report_dir);
     if (o.run_report_script) out.report_index = RunSysidReportScript(o.report_dir);
