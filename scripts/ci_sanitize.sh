@@ -83,7 +83,9 @@ asan_test() {
   # fifth of them (same seed, same code paths) keeps the stage in budget.
   # The fault soak: 30 s instead of 60, the same phases (they scale with it).
   local rc=0
+  # The fault-write property test: 1 seeded fault point per command instead of 4.
   PNEUMA_RANDOM_PROBLEMS_COUNT=${PNEUMA_RANDOM_PROBLEMS_COUNT:-60} SOAK_SECONDS=${SOAK_SECONDS:-30} \
+  PNEUMA_FAULT_TRIALS=${PNEUMA_FAULT_TRIALS:-1} \
   ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 1500 --repeat until-pass:2 || rc=$?
   reports_clean asan || rc=1
   return $rc

@@ -9,6 +9,9 @@
 set -euo pipefail
 pneuma=$(realpath "$1")
 shim=$(realpath "$2")
+# A sanitizer build's runtime must come first in LD_PRELOAD, before the shim.
+san_rt=$(ldd "$1" 2>/dev/null | awk '/lib(asan|tsan)\.so/ { print $3; exit }')
+[ -z "$san_rt" ] || shim="$san_rt $shim"
 seed=${PNEUMA_FAULT_SEED:-16}
 trials=${PNEUMA_FAULT_TRIALS:-4}
 dir=$(mktemp -d)

@@ -5,6 +5,9 @@
 set -euo pipefail
 pneuma=$(realpath "$1")
 shim=$(realpath "$2")
+# A sanitizer build's runtime must come first in LD_PRELOAD, before the shim.
+san_rt=$(ldd "$1" 2>/dev/null | awk '/lib(asan|tsan)\.so/ { print $3; exit }')
+[ -z "$san_rt" ] || shim="$san_rt $shim"
 dir=$(mktemp -d)
 pids=()
 cleanup() {
