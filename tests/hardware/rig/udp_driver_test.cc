@@ -69,14 +69,15 @@ namespace {
 
 // Serves every new STATE of `driver` until `done`, answering with u; sets
 // *opened once the first STATE of a run was answered.
+// Answers every new STATE until `done` (or `max_answered` STATEs, when >= 0).
 int ServeUntil(UdpDriver& driver, const std::atomic<bool>& done, double u = 0.1,
-               std::atomic<bool>* opened = nullptr) {
+               std::atomic<bool>* opened = nullptr, int max_answered = -1) {
   StateSnapshot s;
   std::uint32_t last_seq = ~0u;
   bool any = false;
   int answered = 0;
   const double cmd[2] = {u, u};
-  while (!done) {
+  while (!done && (max_answered < 0 || answered < max_answered)) {
     if (driver.ReadState(s) && (!any || s.header.seq != last_seq)) {
       any = true;
       last_seq = s.header.seq;
@@ -107,17 +108,13 @@ TEST(UdpDriver, ALockstepRigEndsItsRunOnTheControllersShutdown) {
   ro.lockstep = true;  // no tick or duration limit: only FAULT 6 ends it
   RigSummary summary;
   int rc = -1;
-  std::atomic<bool> done{false}, stop_serving{false};
+  std::atomic<bool> done{false};
   std::thread rig([&] {
     rc = RunRig(ro, &summary);
     done = true;
   });
-  std::thread stopper([&] {
-    while (driver.session().counters().states_newer < 100 && !done) std::this_thread::yield();
-    stop_serving = true;
-  });
-  ServeUntil(driver, stop_serving);
-  stopper.join();
+  // 100 STATEs served on this thread (the session's counters belong to it), then shutdown.
+  ServeUntil(driver, done, 0.1, nullptr, 100);
   driver.Shutdown();
   rig.join();
   EXPECT_EQ(rc, kRigExitOk);
