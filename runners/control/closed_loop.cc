@@ -1,5 +1,7 @@
 #include "pneuma/runners/control/closed_loop.h"
 
+#include "pneuma/runners/control/rig_plant.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -145,6 +147,16 @@ double MeanAnticipationMs(const ClosedLoopTrace& tr, int a, double jump_kPa, dou
     ++steps;
   }
   return steps ? total / steps : 0;
+}
+
+std::unique_ptr<Plant> MakeClosedLoopPlant(const std::string& plant, const ProblemConfig& config,
+                                           const Controller& c) {
+  if (plant == "model") return MakeModelPlant(config);
+  RigConfig rc;
+  rc.n_act = c.n_act();
+  rc.mode = c.n_joints() > 0 ? RigMode::kHand : RigMode::kChamber;
+  rc.rate_hz = 1.0 / config.dt;
+  return MakeRigPlant(rc);
 }
 
 }  // namespace pneuma

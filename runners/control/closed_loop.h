@@ -51,4 +51,11 @@ ClosedLoopMetrics RunClosedLoop(Controller& c, Plant& plant, const ClosedLoopOpt
 /// (negative: moved only after the step).
 double MeanAnticipationMs(const ClosedLoopTrace& tr, int actuator, double jump_kPa = 30, double move_v = 0.02);
 
+/// The plant a simulated closed loop of `c` runs against: "model" (the
+/// planning model) or the simulated rig, where a joint's two muscles drive one
+/// joint of the rig's hand and chamber problems get volume-locked chambers,
+/// ticking at 1 / dt. Shared by closed-loop sweeps and the Python binding.
+std::unique_ptr<Plant> MakeClosedLoopPlant(const std::string& plant, const ProblemConfig& config,
+                                           const Controller& c);
+
 }  // namespace pneuma

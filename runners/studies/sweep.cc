@@ -65,18 +65,7 @@ nlohmann::json RunClosedLoopEntry(const SweepSpec& spec, const ProblemConfig& co
   MpcSettings ms;
   PlannerSettingsFromSolver(solver->settings(), ms);
   MpcController mpc(config, std::move(solver), ms);
-  std::unique_ptr<Plant> plant;
-  if (spec.plant == "model") {
-    plant = MakeModelPlant(config);
-  } else {
-    RigConfig rc;
-    rc.n_act = mpc.n_act();
-    // The joint's two muscles drive one joint of the rig's hand; chamber
-    // problems get volume-locked chambers.
-    rc.mode = mpc.n_joints() > 0 ? RigMode::kHand : RigMode::kChamber;
-    rc.rate_hz = 1.0 / config.dt;
-    plant = MakeRigPlant(rc);
-  }
+  std::unique_ptr<Plant> plant = MakeClosedLoopPlant(spec.plant, config, mpc);
   ClosedLoopOptions o;
   o.duration_s = spec.duration_s;
   o.settle_s = spec.settle_s;

@@ -64,18 +64,7 @@ void AddClosedLoop(py::module_& m) {
           if (ms.iterations < 1) throw py::value_error(fmt::format("iterations: expected >= 1, got {}", ms.iterations));
         }
         MpcController mpc(config, MakeSolver(solver_name), ms);
-        std::unique_ptr<Plant> plant;
-        if (plant_name == "model") {
-          plant = MakeModelPlant(config);
-        } else {
-          // As a sweep's closed loop: the joint's muscles drive one joint of
-          // the rig's hand, chamber problems get volume-locked chambers.
-          RigConfig rc;
-          rc.n_act = mpc.n_act();
-          rc.mode = mpc.n_joints() > 0 ? RigMode::kHand : RigMode::kChamber;
-          rc.rate_hz = 1.0 / config.dt;
-          plant = MakeRigPlant(rc);
-        }
+        std::unique_ptr<Plant> plant = MakeClosedLoopPlant(plant_name, config, mpc);  // as a sweep's
         ClosedLoopTrace trace;
         ClosedLoopMetrics mt;
         {
