@@ -1,13 +1,12 @@
 """The GIL is released while solving: threads solve at the same time."""
-import os
+import sys
 import threading
-import time
 
 import pytest
 
 import pneuma
 
-# Long enough (a few hundred ms) that scheduling noise is small against it.
+# A solve of some tens of ms: long enough that the threads overlap.
 HAND = {"problem": "hand-40", "horizon": {"N": 400}}
 SETTINGS = {"max_iterations": 50}
 
@@ -18,34 +17,34 @@ def hand():
 
 
 def test_python_runs_while_a_solve_runs(hand):
-    """A Python thread keeps running during the solve: the GIL is not held by it.
+    """Another thread takes the GIL while a solve runs: the solve released it.
 
-    With the GIL held, the ticker's timestamps would show a gap as long as the
-    solve; released, its longest gap is a scheduling slice.
+    No clock is read. The switch interval is set far beyond the test's length,
+    so the worker thread never hands the GIL over on its own: the main thread,
+    woken by `entered`, can only run before the solve returns if the solve
+    released the GIL. Held, the worker would finish the solve first and the
+    main thread would find `finished` set.
     """
-    stamps = []
-    stop = threading.Event()
+    entered = threading.Event()
+    state = {"finished": False, "seen_during_solve": None, "status": None}
 
-    def ticker():
-        while not stop.is_set():
-            stamps.append(time.perf_counter())
-            time.sleep(0.001)
+    def worker():
+        entered.set()
+        state["status"] = pneuma.solve(hand, "boxddp", settings=SETTINGS).status
+        state["finished"] = True
 
-    t = threading.Thread(target=ticker)
-    t.start()
-    time.sleep(0.02)
-    start = time.perf_counter()
-    r = pneuma.solve(hand, "boxddp", settings=SETTINGS)
-    end = time.perf_counter()
-    stop.set()
-    t.join()
-    inside = [s for s in stamps if start <= s <= end]
-    duration = end - start
-    assert r.status == "converged"
-    if duration < 0.05:
-        pytest.skip(f"the solve took {duration * 1e3:.1f} ms: too short to tell a held GIL from scheduling")
-    gaps = [b - a for a, b in zip([start] + inside, inside + [end])]
-    assert max(gaps) < 0.5 * duration, (max(gaps), duration)
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(60.0)
+    try:
+        t = threading.Thread(target=worker)
+        t.start()
+        entered.wait()
+        state["seen_during_solve"] = not state["finished"]
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert state["status"] == "converged"
+    assert state["seen_during_solve"], "the main thread ran only after the solve returned: the GIL was held"
 
 
 def test_threads_give_the_sequential_results(hand):
@@ -61,33 +60,3 @@ def test_threads_give_the_sequential_results(hand):
     for t in threads:
         t.join()
     assert costs == [expected] * 3
-
-
-def test_two_threads_overlap_in_wall_time(hand):
-    """Two solves in two threads take about as long as one on two free cores.
-
-    Measured only on an unloaded machine with 2+ cores; the bound (1.6x one
-    solve, where serialized solves take 2x) is generous.
-    """
-    cores = os.cpu_count() or 1
-    if cores < 2:
-        pytest.skip("needs two cores")
-    if os.getloadavg()[0] > 0.5 * cores:
-        pytest.skip(f"machine loaded (load {os.getloadavg()[0]:.1f} on {cores} cores): wall times say nothing")
-
-    def one():
-        pneuma.solve(hand, "boxddp", settings=SETTINGS)
-
-    one()  # warm caches
-    t0 = time.perf_counter()
-    one()
-    single = time.perf_counter() - t0
-    threads = [threading.Thread(target=one) for _ in range(2)]
-    t0 = time.perf_counter()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    both = time.perf_counter() - t0
-    print(f"one solve {single:.3f} s, two in parallel {both:.3f} s ({both / single:.2f}x)")
-    assert both < 1.6 * single

@@ -205,10 +205,10 @@ done
 import json, math, sys, glob
 # What may differ between two runs of the same binary: wall-clock times,
 # dates, the machine record, the revision (the tree may be committed in
-# between) and the closed loop's measured compute times.
+# between) and the closed loop's measured compute times (and their histogram).
 IGNORED = {"solve_time_s", "time_per_iteration_s", "timings", "wall_time_s", "date", "machine",
            "git_revision", "parallel_jobs", "compute_ms_p50", "compute_ms_p99", "compute_ms_max",
-           "deadline_misses"}
+           "compute_ms_histogram", "deadline_misses"}
 def strip(v):
     if isinstance(v, dict):
         return {k: strip(x) for k, x in v.items() if k not in IGNORED}
