@@ -125,7 +125,17 @@ void MoveIntoPlace(const std::string& temp, const std::string& path, bool force)
   SyncParentFolder(path);
 }
 
-OutputFile::OutputFile(std::string path, bool force) : path_(std::move(path)), force_(force) {
+std::string PartialName(const std::string& path) { return path + ".partial"; }
+
+OutputFile::OutputFile(std::string path, bool force, WhileWriting mode) : path_(std::move(path)), force_(force) {
+  if (mode == WhileWriting::kTailable)
+    CreateTailable();
+  else
+    CreateHidden();
+  buffer_.resize(kBufferBytes);
+}
+
+void OutputFile::CreateHidden() {
   for (int attempt = 0; attempt < 100 && fd_ < 0; ++attempt) {
     temp_ = TempNameBeside(path_);
     fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0666);
@@ -134,7 +144,28 @@ OutputFile::OutputFile(std::string path, bool force) : path_(std::move(path)), f
                                            std::strerror(errno)));
   }
   if (fd_ < 0) throw std::runtime_error(fmt::format("{}: cannot create a temporary file beside it", path_));
-  buffer_.resize(kBufferBytes);
+}
+
+void OutputFile::CreateTailable() {
+  const std::string partial = PartialName(path_);
+  fd_ = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0666);
+  if (fd_ < 0 && errno == EEXIST) {
+    struct stat st {};
+    const bool regular = ::lstat(partial.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+    if (!force_ || !regular)
+      throw std::runtime_error(
+          !regular ? NotRegular(partial, st.st_mode)
+                   : fmt::format("{} exists: an earlier run's log, left when it was killed before it finished; "
+                                 "not overwriting it (move it away, or pass --force to replace it)",
+                                 partial));
+    if (::unlink(partial.c_str()) != 0)
+      throw std::runtime_error(fmt::format("{}: cannot replace it: {}", partial, std::strerror(errno)));
+    fd_ = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0666);
+  }
+  if (fd_ < 0)
+    throw std::runtime_error(fmt::format("{}: cannot create the output (in {}): {}", partial, Folder(path_),
+                                         std::strerror(errno)));
+  temp_ = partial;
 }
 
 OutputFile::~OutputFile() {
@@ -152,6 +183,8 @@ bool OutputFile::FlushBuffer() noexcept {
   used_ = 0;
   return true;
 }
+
+bool OutputFile::Flush() noexcept { return fd_ >= 0 && FlushBuffer(); }
 
 bool OutputFile::TryWrite(const char* data, std::size_t size) noexcept {
   if (error_ != 0 || fd_ < 0) return false;

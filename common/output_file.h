@@ -6,6 +6,10 @@
 // lacks it), or, with force, replacing a regular file only. A file created at
 // the path while the command ran is never overwritten without force. Not
 // committed (an error, an exception): the temporary file is removed.
+//
+// A log that must be readable while the command runs (`tail -f`) is written
+// under the visible name PATH.partial instead (WhileWriting::kTailable) and
+// flushed by its writer; the same rules move it to PATH at the end.
 #include <cstddef>
 #include <string>
 #include <string_view>
@@ -19,11 +23,20 @@ namespace pneuma {
 /// std::invalid_argument naming the path and what is wrong. Empty: no output.
 void CheckOutputPath(const std::string& path, bool force);
 
+/// Where the bytes sit until Commit: a hidden temporary name, or PATH.partial
+/// for logs a user follows while the command runs.
+enum class WhileWriting { kHidden, kTailable };
+
+/// "PATH.partial": the name a tailable output has while it is written.
+std::string PartialName(const std::string& path);
+
 class OutputFile {
  public:
   /// Creates the temporary file next to `path`. Throws std::runtime_error
-  /// naming the path and strerror.
-  OutputFile(std::string path, bool force);
+  /// naming the path and strerror. kTailable refuses a PATH.partial that is
+  /// already there (an earlier run's, killed before it finished) unless
+  /// force is given and it is a regular file.
+  OutputFile(std::string path, bool force, WhileWriting mode = WhileWriting::kHidden);
   ~OutputFile();  ///< not committed: removes the temporary file
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
@@ -33,6 +46,10 @@ class OutputFile {
   /// For loops that must not throw or allocate: false after the first
   /// failure, which Commit reports.
   bool TryWrite(const char* data, std::size_t size) noexcept;
+  /// Hands the buffered bytes to the file (no fsync), so a reader of
+  /// PATH.partial sees every row written so far. False after a failure,
+  /// which Commit reports.
+  bool Flush() noexcept;
   /// Flushes, fsyncs, closes and moves the file into place. Throws
   /// std::runtime_error naming the path and the reason (the temporary file
   /// is removed; nothing is left at the path).
@@ -43,6 +60,8 @@ class OutputFile {
 
  private:
   bool FlushBuffer() noexcept;
+  void CreateHidden();
+  void CreateTailable();
   [[noreturn]] void Fail(const std::string& what, int err);
 
   std::string path_, temp_;

@@ -91,6 +91,9 @@ set_tests_properties(runners.cli_conventions PROPERTIES LABELS runners TIMEOUT 3
 # A closed-loop sweep's winner deployed: the winner file, mpc --print-config, the refusals.
 add_test(NAME runners.deploy COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/deploy_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.deploy PROPERTIES LABELS runners TIMEOUT 600)
+# Logs followed while running: .partial files flushed every second, moved into place at the end.
+add_test(NAME runners.tail_logs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/tail_logs_test.sh $<TARGET_FILE:pneuma>)
+set_tests_properties(runners.tail_logs PROPERTIES LABELS runners TIMEOUT 300)
 # Security of the control link through the CLI: the bind rule, a stranger's flood, FAULT rate limits.
 add_test(NAME runners.control_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/control_link_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.control_link PROPERTIES LABELS runners TIMEOUT 300)

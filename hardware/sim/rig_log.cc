@@ -6,10 +6,12 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "pneuma/common/clock.h"
+
 namespace pneuma {
 namespace {
 
-constexpr std::size_t kFileBuffer = 1 << 16;
+constexpr std::int64_t kFlushPeriodNs = 1000000000;  // what `tail -f` lags behind by, at most
 
 // Appends x as the shortest decimal that reads back exactly.
 char* Put(char* p, char* end, double x) {
@@ -32,7 +34,8 @@ RigLog::RigLog(const std::string& dir, int n_act, bool force) {
   if (ec) throw std::runtime_error("rig log: cannot create directory '" + dir + "': " + ec.message());
   files_.reserve(n_act);
   for (int i = 0; i < n_act; ++i) {
-    files_.push_back(std::make_unique<OutputFile>((fs::path(dir) / FileName(i)).string(), force));
+    files_.push_back(
+        std::make_unique<OutputFile>((fs::path(dir) / FileName(i)).string(), force, WhileWriting::kTailable));
     files_.back()->Write(std::string(kHeader) + "\n");
   }
 }
@@ -60,6 +63,11 @@ bool RigLog::Append(double t_s, const double* u, const RigSensors& s) {
     p = Put(p, end, s.p_r);
     *p++ = '\n';
     if (!files_[i]->TryWrite(line, static_cast<std::size_t>(p - line))) ok = false;
+  }
+  if (const std::int64_t now = MonoNs(); now - last_flush_ns_ >= kFlushPeriodNs) {
+    last_flush_ns_ = now;
+    for (auto& f : files_)
+      if (!f->Flush()) ok = false;
   }
   ++rows_;
   if (!ok) ++write_errors_;

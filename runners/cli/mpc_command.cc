@@ -2,6 +2,7 @@
 //   [--feedback 0.2] [--duration S] [--log FILE] [--controller mpc|pidf] [--bind HOST] ...`
 // Bind rule: --listen must be a loopback address unless --bind names the
 // address explicitly (hardware/udp.h ResolveBindAddress).
+#include <algorithm>
 #include <fmt/core.h>
 
 #include <atomic>
@@ -109,6 +110,22 @@ void SetTick(const MpcOptions& o, const ProblemConfig& config, UdpLoopOptions& l
   lo.tick_s = config.dt;
 }
 
+
+// The tracking error in one line: the mean and worst RMSE over actuators
+// (kPa) or joints (rad), after the settle time.
+void PrintTracking(const UdpLoopSummary& s) {
+  const bool joint = !s.angle_rmse_rad.empty();
+  const std::vector<double>& rmse = joint ? s.angle_rmse_rad : s.rmse_kPa;
+  if (rmse.empty()) return;
+  double sum = 0, worst = 0;
+  for (double e : rmse) {
+    sum += e;
+    worst = std::max(worst, e);
+  }
+  fmt::print(stderr, "mpc: tracking RMSE {:.4g} {} (mean over {} {}; worst {:.4g})\n", sum / rmse.size(),
+             joint ? "rad" : "kPa", rmse.size(), joint ? "joints" : "actuators", worst);
+}
+
 void RunMpc(const MpcOptions& o) {
   Plan plan = ResolvePlan(o);
   const ProblemConfig& config = plan.problem;
@@ -193,6 +210,10 @@ void RunMpc(const MpcOptions& o) {
              s.states_answered, s.late_replies, s.safe_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max,
              s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.reply_scheduling, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
              s.faults_suppressed, s.faults_received);
+  PrintTracking(s);
+  if (!o.log.empty())
+    fmt::print(stderr, "mpc: log {}: {} rows{}\n", o.log, s.log_rows,
+               s.log_rows_dropped ? fmt::format(", {} LOST (the writer fell 10 s behind)", s.log_rows_dropped) : "");
   std::cout << j.dump() << std::endl;
   if (!o.summary.empty()) WriteFileAtomic(o.summary, j.dump(2) + "\n", o.force);
 }

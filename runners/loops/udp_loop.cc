@@ -1,4 +1,3 @@
-#include "pneuma/common/output_file.h"
 #include "pneuma/runners/loops/udp_loop.h"
 
 #include <fmt/format.h>
@@ -18,6 +17,7 @@
 #include "pneuma/common/realtime_priority.h"
 #include "pneuma/common/tracking_error.h"
 #include "pneuma/hardware/protocol/key_file.h"
+#include "pneuma/runners/loops/tick_log.h"
 
 namespace pneuma {
 namespace {
@@ -26,15 +26,6 @@ namespace {
 uint64_t NowNs() { return static_cast<uint64_t>(MonoNs()); }
 
 double Percentile(std::vector<double>& v, double q) { return QuantileInPlace(v, q); }
-
-// One log row per answered STATE, fixed size (no allocation while running).
-struct TickRecord {
-  uint32_t seq;
-  uint16_t flags;
-  float t, reply_us, policy_age_ms, plan_ms;
-  uint32_t iterations;
-  uint64_t received_ns;  // steady clock (CLOCK_MONOTONIC): lines the log up with other processes
-};
 
 nlohmann::json DropsJson(const SessionCounters& c) {
   nlohmann::json malformed = nlohmann::json::object();
@@ -70,7 +61,7 @@ class UdpControllerLoop {
   void Send(size_t len, PeerAddress to);
   void Shutdown();
   void Summarize();
-  void WriteLog() const;
+  void CommitLog();
 
   const AuthKey* key() const { return has_key_ ? &key_ : nullptr; }
 
@@ -85,8 +76,7 @@ class UdpControllerLoop {
   UdpLoopSummary summary_;
   // Everything the loop records is sized up front (ReserveRecords).
   std::vector<double> reply_us_, lag_ms_, first_use_age_ms_;
-  std::vector<TickRecord> ticks_;
-  std::vector<float> tick_p_, tick_u_, tick_pdes_, tick_th_, tick_thdes_;
+  std::unique_ptr<TickLog> log_;  // written while the run goes on (tick_log.h)
   std::vector<TrackingError> pressure_error_, angle_error_;
   std::array<double, kMaxActuators> pdes_{}, th_{}, th_des_{};  // this tick's; joints <= actuators
   uint8_t in_[kMaxWireDatagramSize], out_[kMaxWireDatagramSize];
@@ -133,13 +123,10 @@ void UdpControllerLoop::ReserveRecords() {
   reply_us_.reserve(capacity);
   lag_ms_.reserve(capacity);
   first_use_age_ms_.reserve(capacity);
-  if (o_.log_path.empty()) return;
-  ticks_.reserve(capacity);
-  tick_p_.reserve(capacity * n_);
-  tick_u_.reserve(capacity * n_);
-  tick_pdes_.reserve(capacity * n_);
-  tick_th_.reserve(capacity * nj_);
-  tick_thdes_.reserve(capacity * nj_);
+  // The ring holds 10 s of rows: the writer drains it every second.
+  if (!o_.log_path.empty())
+    log_ = std::make_unique<TickLog>(o_.log_path, o_.force, n_, nj_,
+                                     static_cast<size_t>(std::max(1.0, 10.0 * o_.rate_hz)) + 64);
 }
 
 void UdpControllerLoop::StartPlanning() {
@@ -170,7 +157,7 @@ UdpLoopSummary UdpControllerLoop::Run() {
   c_.StopPlanner();
   Shutdown();
   Summarize();
-  WriteLog();
+  CommitLog();
   return summary_;
 }
 
@@ -265,20 +252,12 @@ void UdpControllerLoop::Record(const SessionAction& a, const ReplyOutcome& r, ui
     for (int j = 0; j < nj_; ++j)
       if (!((s.bad_mask >> (2 * j)) & 3u)) angle_error_[j].Add(th_des_[j] - th_[j]);  // both muscles make the angle
   }
-  if (o_.log_path.empty() || ticks_.size() >= ticks_.capacity()) return;
+  if (!log_) return;
   const PlannerStats ps = c_.planner_stats();
-  ticks_.push_back({s.seq, flags, static_cast<float>(s.t), static_cast<float>(latency_us),
-                    static_cast<float>(r.policy_age_ns * 1e-6), static_cast<float>(ps.last_plan_s * 1e3),
-                    static_cast<uint32_t>(ps.last_iterations), t_recv});
-  for (int i = 0; i < n_; ++i) {
-    tick_p_.push_back(static_cast<float>(s.p[i] * 1e-3));
-    tick_u_.push_back(static_cast<float>(u_[i]));
-    tick_pdes_.push_back(static_cast<float>(pdes_[i] * 1e-3));
-  }
-  for (int j = 0; j < nj_; ++j) {
-    tick_th_.push_back(static_cast<float>(th_[j]));
-    tick_thdes_.push_back(static_cast<float>(th_des_[j]));
-  }
+  log_->Push({s.seq, flags, static_cast<float>(s.t), static_cast<float>(latency_us),
+              static_cast<float>(r.policy_age_ns * 1e-6), static_cast<float>(ps.last_plan_s * 1e3),
+              static_cast<uint32_t>(ps.last_iterations), t_recv},
+             {s.p.data(), u_, pdes_.data(), th_.data(), th_des_.data()});
 }
 
 // FAULT 2 once per planner failure episode (rate-limited), to the run's
@@ -365,26 +344,11 @@ void UdpControllerLoop::Summarize() {
   }
 }
 
-void UdpControllerLoop::WriteLog() const {
-  if (o_.log_path.empty()) return;
-  OutputFile log(o_.log_path, o_.force);  // whole or nothing (common/output_file.h)
-  const size_t n = static_cast<size_t>(n_), nj = static_cast<size_t>(nj_);
-  for (size_t i = 0; i < ticks_.size(); ++i) {
-    const TickRecord& tr = ticks_[i];
-    nlohmann::json j = {{"seq", tr.seq},           {"t", tr.t},
-                        {"reply_us", tr.reply_us}, {"policy_age_ms", tr.policy_age_ms},
-                        {"plan_ms", tr.plan_ms},   {"iterations", tr.iterations},
-                        {"flags", tr.flags},       {"mono_ns", tr.received_ns}};
-    j["p_kPa"] = std::vector<float>(tick_p_.begin() + i * n, tick_p_.begin() + (i + 1) * n);
-    j["u"] = std::vector<float>(tick_u_.begin() + i * n, tick_u_.begin() + (i + 1) * n);
-    j["pdes_kPa"] = std::vector<float>(tick_pdes_.begin() + i * n, tick_pdes_.begin() + (i + 1) * n);  // NaN (null) where the problem tracks an angle
-    if (nj > 0) {
-      j["th_rad"] = std::vector<float>(tick_th_.begin() + i * nj, tick_th_.begin() + (i + 1) * nj);
-      j["thdes_rad"] = std::vector<float>(tick_thdes_.begin() + i * nj, tick_thdes_.begin() + (i + 1) * nj);
-    }
-    log.Write(j.dump() + "\n");
-  }
-  log.Commit();
+void UdpControllerLoop::CommitLog() {
+  if (!log_) return;
+  log_->Commit();
+  summary_.log_rows = log_->rows_written();
+  summary_.log_rows_dropped = log_->rows_dropped();
 }
 
 }  // namespace
@@ -403,6 +367,8 @@ nlohmann::json UdpLoopSummary::ToJson() const {
           {"reply_scheduling", reply_scheduling},
           {"states", {{"newer", states_newer}, {"duplicate", states_duplicate}, {"older", states_older}}},
           {"past_horizon_replies", past_horizon_replies},
+          {"log_rows", log_rows},
+          {"log_rows_dropped", log_rows_dropped},
           {"bad_sensor_replies", bad_sensor_replies},
           {"drops", drops},
           {"oversized", oversized},

@@ -25,7 +25,7 @@ struct UdpLoopOptions {
   /// key). A bad key file throws std::invalid_argument naming it.
   std::string key_file;
   double settle_s = 0.25;       ///< tracking metrics skip the run's first settle_s of plant time
-  std::string log_path;         ///< per-tick JSONL log (written at the end)
+  std::string log_path;         ///< per-tick JSONL log, LOG.partial while running (tick_log.h)
   bool force = false;           ///< the log may replace a regular file
   bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
   const std::atomic<bool>* stop = nullptr;
@@ -47,6 +47,8 @@ struct UdpLoopSummary {
   uint64_t past_horizon_replies = 0;   ///< the policy ran out: safe values, flag bit 1
   uint64_t bad_sensor_replies = 0;     ///< replies with at least one actuator vented for bad sensors
   uint64_t oversized = 0;              ///< datagrams larger than any protocol message (dropped)
+  uint64_t log_rows = 0;               ///< rows in --log
+  uint64_t log_rows_dropped = 0;       ///< rows lost because the log's writer fell 10 s behind
   uint64_t hellos_rejected = 0;       ///< wrong n_act or rate (FAULT 4)
   uint64_t hellos_wrong_rate = 0;     ///< ... of which the rate is not 1 / tick_s
   uint64_t hellos_busy = 0;           ///< another peer's HELLO during a live run (FAULT 5)

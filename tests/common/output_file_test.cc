@@ -63,6 +63,53 @@ TEST(OutputFile, UncommittedLeavesNothing) {
   EXPECT_EQ(EntriesIn(d.path), 0);
 }
 
+TEST(OutputFile, TailableIsReadableWhileWrittenAndMovedAtCommit) {
+  TempDir d;
+  const std::string path = d.File("log.jsonl"), partial = PartialName(path);
+  {
+    OutputFile f(path, false, WhileWriting::kTailable);
+    f.Write("row 1\n");
+    EXPECT_EQ(Slurp(partial), "");  // buffered
+    ASSERT_TRUE(f.Flush());
+    EXPECT_EQ(Slurp(partial), "row 1\n");  // what `tail -f` sees
+    EXPECT_FALSE(fs::exists(path));
+    f.Write("row 2\n");
+    f.Commit();
+  }
+  EXPECT_EQ(Slurp(path), "row 1\nrow 2\n");
+  EXPECT_FALSE(fs::exists(partial));
+  EXPECT_EQ(EntriesIn(d.path), 1);
+}
+
+TEST(OutputFile, TailableUncommittedLeavesNothing) {
+  TempDir d;
+  {
+    OutputFile f(d.File("log.jsonl"), false, WhileWriting::kTailable);
+    f.Write("row\n");
+    ASSERT_TRUE(f.Flush());
+  }
+  EXPECT_EQ(EntriesIn(d.path), 0);
+}
+
+TEST(OutputFile, AKilledRunsPartialIsKeptUnlessForced) {
+  TempDir d;
+  const std::string path = d.File("log.jsonl"), partial = PartialName(path);
+  { std::ofstream(partial) << "the killed run's rows\n"; }
+  try {
+    OutputFile f(path, false, WhileWriting::kTailable);
+    FAIL() << "a leftover .partial must be refused";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(partial), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--force"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(Slurp(partial), "the killed run's rows\n");
+  OutputFile f(path, true, WhileWriting::kTailable);
+  f.Write("new\n");
+  f.Commit();
+  EXPECT_EQ(Slurp(path), "new\n");
+  EXPECT_FALSE(fs::exists(partial));
+}
+
 TEST(OutputFile, FileCreatedMeanwhileIsNotOverwritten) {
   TempDir d;
   const std::string path = d.File("out.txt");
