@@ -5,6 +5,12 @@ Rows are (problem, controller, plant, experiment, grid point); repeats fold
 by their median. The error metric is metrics.rmse_kPa, or for the joint
 metrics.angle_rmse_rad; "ratio to best" divides by the problem's lowest.
 
+The winner of a problem is the study's own (its <stem>.winner.json, when it
+names a closed-loop entry of this problem), else the rule `tracking`
+recomputed: the lowest RMSE among runs without a deadline miss, a tie
+(within TIE_FRACTION) going to the lower compute p50. The lowest RMSE of all
+runs may differ from it: a run that missed deadlines cannot win.
+
 Figures per problem, for the MAX_DRAWN rows with the lowest error that carry
 traces (t, p, pdes, u; theta, theta_des for the joint):
   closed_loop_tracking_<problem>.png  error (p - pdes or theta - theta_des) over time,
@@ -23,6 +29,8 @@ from .trajectories import to_matrix
 from .values import finite, fmt_num, get_path, median, num
 
 MAX_DRAWN = 6
+TIE_FRACTION = 1e-3  # runners/studies/winner.h kTrackingTieFraction
+TRACKING_RULE = "tracking: the lowest RMSE among runs without a deadline miss"
 
 # (column, metrics key or callable, unit; "ERR" stands for the error unit)
 COLUMNS = [
@@ -105,7 +113,9 @@ class ClProblem:
     problem: str
     rows: list = field(default_factory=list)
     unit: str = "kPa"
-    best: object = None
+    best: object = None  # lowest RMSE of all runs
+    winner: object = None  # ClRow or None
+    winner_source: str = ""  # the rule and where it comes from
 
 
 def _label(rec):
@@ -149,6 +159,42 @@ def summarize(records):
     return out
 
 
+def pick_winner(cp):
+    """The rule tracking over a problem's completed runs (None when no run qualifies)."""
+    ok = [r for r in cp.rows if finite(r.error) and r.outcome == "completed"
+          and not (num(r.values.get("deadline_misses")) > 0)]
+    if not ok:
+        return None
+    lowest = min(r.error for r in ok)
+    tied = [r for r in ok if r.error <= lowest * (1 + TIE_FRACTION)]
+    return min(tied, key=lambda r: (r.values.get("compute_ms_p50", math.inf)
+                                    if finite(r.values.get("compute_ms_p50", math.nan)) else math.inf, r.error))
+
+
+def _matches(row, entry):
+    """A winner file's entry names this row: same solver, and same grid point when it has one."""
+    if str(entry.get("solver")) != str(row.rep.get("solver")):
+        return False
+    grid = entry.get("grid")
+    return not grid or grid == row.rep.get("grid")
+
+
+def choose_winners(problems, winner_file):
+    """Sets cp.winner: the study's closed-loop winner when its file names one, else the rule tracking."""
+    for cp in problems:
+        entry = winner_file.entries.get(cp.problem) if winner_file else None
+        if isinstance(entry, dict) and str(entry.get("mode", "")).startswith("closed_loop"):
+            named = [r for r in cp.rows if _matches(r, entry)]
+            if named:
+                cp.winner = named[0]
+                cp.winner_source = f"rule {winner_file.rule}, from {winner_file.path}"
+                continue
+        cp.winner = pick_winner(cp)
+        cp.winner_source = f"rule {TRACKING_RULE}, recomputed from the lines"
+        if cp.winner is None:
+            cp.winner_source = "no run completed without a deadline miss"
+
+
 def headers(cp):
     out = ["problem", "controller / solver", "plant"]
     for name, _, unit in COLUMNS:
@@ -167,9 +213,10 @@ def _fmt(key, v):
     return fmt_num(v, ".4g")
 
 
-def cells(row):
+def cells(row, winner=None):
+    outcome = row.outcome + (", winner" if row is winner else "")
     return [row.problem, row.label, row.plant or "\u2014"] + [_fmt(k, row.values.get(k, math.nan))
-                                                              for _, k, _ in COLUMNS] + [row.outcome]
+                                                              for _, k, _ in COLUMNS] + [outcome]
 
 
 # ---------------------------------------------------------------- traces

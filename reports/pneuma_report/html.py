@@ -3,7 +3,7 @@ tables by a clicked header; no external resources)."""
 from html import escape
 
 from . import closedloop
-from .markdown import closed_loop_best, inputs_lines, winners_rows
+from .markdown import closed_loop_best, closed_loop_winner_rows, inputs_lines, winners_rows
 from .table import HEADERS
 from .values import fmt_num
 
@@ -66,7 +66,7 @@ def _table(headers, rows, row_classes=None, sortable=False, numeric=None):
 def _closed_loop_columns(cp):
     """Headers and cells without the problem (the section names it) and without columns no run has."""
     hs = closedloop.headers(cp)
-    cells = [closedloop.cells(r) for r in cp.rows]
+    cells = [closedloop.cells(r, cp.winner) for r in cp.rows]
     keep = [i for i in range(1, len(hs)) if i in (1, len(hs) - 1) or any(c[i] != "\u2014" for c in cells)]
     return [hs[i] for i in keep], [[c[i] for i in keep] for c in cells]
 
@@ -85,11 +85,15 @@ def render(rep):
     out.append("</ul>")
     rule, source, rows = winners_rows(rep)
     out.append('<h2 id="winners">Winners</h2>')
-    if rows or rep.winner_file:
+    if rows:
         out += [f"<p>Rule: <b>{escape(rule)}</b> ({escape(source)}).</p>",
                 _table(["problem", "winner", "J", "total ms (median)"], rows)]
-    else:
-        out.append("<p>No open-loop solves; closed-loop runs are ranked by tracking error under Closed loop.</p>")
+    elif not rep.closed_loop:
+        out.append("<p>No open-loop solves.</p>")
+    if rep.closed_loop:
+        out += ["<p>Closed loop:</p>",
+                _table(["problem", "winner", "tracking", "compute"], closed_loop_winner_rows(rep),
+                       ["winner" if cp.winner else "" for cp in rep.closed_loop])]
     links = [f'<a href="#p-{escape(ps.problem)}">{escape(ps.problem)}</a>' for ps in rep.summaries]
     links += [f'<a href="#cl-{escape(cp.problem)}">{escape(cp.problem)} (closed loop)</a>' for cp in rep.closed_loop]
     if links:
@@ -100,7 +104,7 @@ def render(rep):
                 f"<p>{escape(closed_loop_best(cp))} Click a header to sort.</p>",
                 '<div class="wide">' + _table(
                     hs, rows,
-                    ["winner" if r is cp.best else ("failed" if r.outcome != "completed" else "") for r in cp.rows],
+                    ["winner" if r is cp.winner else ("failed" if r.outcome != "completed" else "") for r in cp.rows],
                     sortable=True, numeric=set(closedloop.headers(cp)[3:-1])) + "</div>"]
         out += [_figure(f) for f in rep.closed_loop_figures.get(cp.problem, [])]
     for ps in rep.summaries:

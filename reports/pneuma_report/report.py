@@ -102,6 +102,7 @@ def build_report(paths, out_dir, stream=sys.stderr, pareto=None):
 
     rep = Report(loaded, summaries, winner_file, n_sweep_lines=len(sweep_lines), study=_study_info(loaded.records))
     rep.closed_loop = closedloop.summarize(closed)
+    closedloop.choose_winners(rep.closed_loop, winner_file)
     colours = colour_map([row.label for ps in summaries for row in ps.rows] + [r["solver"] for r in sweep_lines] +
                          [row.label for cp in rep.closed_loop for row in cp.rows])
     for ps in summaries:

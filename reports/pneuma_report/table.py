@@ -154,6 +154,7 @@ class WinnerFile:
     path: str
     rule: str
     winners: list  # [(problem, text)]
+    entries: dict = field(default_factory=dict)  # problem -> the winner's object, as written
 
 
 def _describe(value):
@@ -191,6 +192,7 @@ def load_winner_file(candidates, stream):
         if not isinstance(data, dict):
             print(f"make_report: warning: {path}: winner file is not an object; recomputing winners", file=stream)
             continue
+        entries = {}
         rule = data.get("rule", "(not stated)")
         rule = rule if isinstance(rule, str) else json.dumps(rule, sort_keys=True)
         w = data.get("winners", data.get("winner"))
@@ -200,6 +202,7 @@ def load_winner_file(candidates, stream):
         if isinstance(w, dict):
             winners = [(str(k), _describe(v), v.get("cost") if isinstance(v, dict) else None,
                         v.get("median_ms") if isinstance(v, dict) else None) for k, v in w.items()]
+            entries = {str(k): v for k, v in w.items() if isinstance(v, dict)}
         elif isinstance(w, list):
             for item in w:
                 if isinstance(item, dict):
@@ -207,7 +210,7 @@ def load_winner_file(candidates, stream):
                                     item.get("median_ms")))
                 else:
                     winners.append(("?", _describe(item), None, None))
-        return WinnerFile(path, rule, winners)
+        return WinnerFile(path, rule, winners, entries)
     return None
 
 

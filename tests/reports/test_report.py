@@ -577,6 +577,11 @@ def studies_lines():
                 lines.append(closed_loop_line("chamber-3", "boxddp", 2 + n * dt + 100 * au, 20, 0.02 * n,
                                               grid={"horizon.N": n, "horizon.dt": dt, "cost.alpha_u": au},
                                               seed=int(n * dt * 1000 + au * 1e4)))
+    # The lowest RMSE missed deadlines: the winner (rule tracking) is the next one.
+    fast = closed_loop_line("chamber-dm", "boxddp", 2.0, 30, 0.4, experiment="deadlines", seed=3)
+    fast["metrics"]["deadline_misses"] = 5
+    lines.append(fast)
+    lines.append(closed_loop_line("chamber-dm", "ilqg", 2.5, 30, 0.3, experiment="deadlines", seed=4))
     # The joint in closed loop, and open loop with its angle.
     lines.append(closed_loop_line("joint-cl", "boxddp", 0.02, 10, 0.5, joint=True, experiment="joint"))
     N, dt = 60, 0.005
@@ -638,6 +643,41 @@ def studies_scenario(checks, tmp):
         for problem in ("chamber-exp", "chamber-w", "joint-cl"):
             expect(f"convergence for {problem}" not in md, f"convergence 'not drawn' listed for {problem}")
     checks.check("studies: closed-loop table per problem with units, ratio, sorted; no solve verdicts", closed_loop_table)
+
+    def closed_loop_winner():
+        sec = section(md, "Closed loop chamber-dm")
+        expect("Winner: ilqg" in sec and "rule tracking" in sec, f"the winner is not the run without misses:\n{sec}")
+        expect("Lowest tracking RMSE of all runs: boxddp" in sec, "the lower RMSE that missed deadlines is not named")
+        rows = [l for l in sec.splitlines() if l.startswith("| chamber-dm")]
+        expect(len(rows) == 2 and "winner" in rows[1] and "ilqg" in rows[1] and "winner" not in rows[0],
+               f"winner mark on the wrong row: {rows}")
+        marked = re.findall(r'<tr class="winner">(.*?)</tr>', html, re.S)
+        expect(any("ilqg [deadlines]" in m for m in marked), "the HTML row of the winner is not highlighted")
+        expect(not any("boxddp [deadlines]" in m and "deadlines" in m and "5" in m.split("</td>")[-3] for m in marked),
+               "the run with deadline misses is highlighted")
+        top = section(md, "Winners")
+        expect("chamber-dm (closed loop) | ilqg [deadlines]" in top, f"closed-loop winner missing in Winners:\n{top}")
+    checks.check("studies: closed-loop winner (rule tracking) highlighted; deadline misses cannot win",
+                 closed_loop_winner)
+
+    def winner_file_names_the_closed_loop_winner():
+        o2 = os.path.join(tmp, "studies_winner_file")
+        wpath = os.path.splitext(path)[0] + ".winner.json"
+        grid = {"cost.alpha_u": 0.01, "cost.alpha_w": 0.1}
+        with open(wpath, "w") as f:
+            json.dump({"rule": "tracking-within:0.35", "winners": {
+                "chamber-w": {"solver": "boxddp", "mode": "closed_loop", "grid": grid}}}, f)
+        try:
+            r = subprocess.run([PYTHON, MAKE_REPORT, path, "--out", o2], capture_output=True, text=True, timeout=600)
+            expect(r.returncode == 0, r.stderr)
+            with open(os.path.join(o2, "report.md"), encoding="utf-8") as f:
+                md2 = f.read()
+            sec = section(md2, "Closed loop chamber-w")
+            expect("Winner: boxddp cost.alpha_u=0.01, cost.alpha_w=0.1" in sec and "tracking-within:0.35" in sec,
+                   f"the winner file's closed-loop winner is not used:\n{sec[:600]}")
+        finally:
+            os.remove(wpath)
+    checks.check("studies: a winner file's closed-loop winner is the one highlighted", winner_file_names_the_closed_loop_winner)
 
     def closed_loop_figures():
         d = figure_desc(out, "closed_loop_tracking_chamber-exp.png")
