@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "pneuma/common/signals.h"
+#include "pneuma/common/status_line.h"
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/sim/in_process_driver.h"
 #include "pneuma/hardware/protocol/rate_limiter.h"
@@ -41,7 +42,7 @@ struct Outcome {
 
 class RigRun {
  public:
-  RigRun(const RigOptions& o, RigSummary& s) : o_(o), s_(s) {}
+  RigRun(const RigOptions& o, RigSummary& s) : o_(o), s_(s), status_(!o.quiet) {}
 
   int Run();
 
@@ -77,11 +78,13 @@ class RigRun {
   bool Handle(std::size_t size, PeerAddress from, std::uint32_t seq, bool served);
   void HandleFault(std::size_t size);
   void CloseTick(bool served, double command_offset_s);
+  void PrintStatus(std::int64_t max_ticks);
   void ApplyAndAdvance(const double* u, double command_offset_s);
   void Finish();
 
   const RigOptions& o_;
   RigSummary& s_;
+  StatusLine status_;
   std::unique_ptr<SimRig> rig_;
   std::unique_ptr<UdpSocket> socket_;
   std::unique_ptr<RigLog> log_;
@@ -351,6 +354,18 @@ void RigRun::CloseTick(bool served, double command_offset_s) {
   ApplyAndAdvance(applied_, command_offset_s);
 }
 
+// On a terminal, every few seconds: plant time, ticks, and what went wrong so far.
+void RigRun::PrintStatus(std::int64_t max_ticks) {
+  if (!status_.Due(MonoNs())) return;
+  const double t = static_cast<double>(rig_->now_ns()) * 1e-9;
+  if (max_ticks > 0)
+    fmt::print(stderr, "pneuma rig: t {:.1f} of {:.1f} s, ", t, static_cast<double>(max_ticks) / o_.config.rate_hz);
+  else
+    fmt::print(stderr, "pneuma rig: t {:.1f} s, ", t);
+  fmt::print(stderr, "{} ticks, {} missed, {} late, {} vented, reconnects {}\n", s_.ticks, s_.missed_ticks,
+             s_.late_commands, s_.vented_ticks, s_.reconnects);
+}
+
 void RigRun::Finish() {
   // Vent every valve; the final row records it at the end time.
   for (int i = 0; i < n_; ++i) applied_[i] = watchdog_->safe_value();
@@ -477,6 +492,7 @@ int RigRun::Run() {
       }
       if (interrupted || (end_run_ && !served)) break;
       CloseTick(served, 0.0);
+      PrintStatus(max_ticks);
       if (end_run_) break;
       continue;
     }
@@ -513,6 +529,7 @@ int RigRun::Run() {
       }
     }
     CloseTick(served, 0.0);
+    PrintStatus(max_ticks);
   }
   s_.wall_s = static_cast<double>(MonoNs() - wall0) * 1e-9;
   s_.ticks_per_s = s_.wall_s > 0 ? static_cast<double>(s_.ticks) / s_.wall_s : 0.0;

@@ -9,6 +9,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "pneuma/common/status_line.h"
 #include "pneuma/common/clock.h"
 #include "pneuma/hardware/protocol/protocol_session.h"
 #include "pneuma/hardware/protocol/udp.h"
@@ -34,7 +35,8 @@ struct ExciteController::Impl {
   explicit Impl(const ExciteOptions& options)
       : o(options),
         key_(options.key_file.empty() ? AuthKey{} : LoadKeyFile(options.key_file)),
-        socket(options.listen) {}
+        socket(options.listen),
+        status(!options.quiet) {}
   const AuthKey* key() const { return o.key_file.empty() ? nullptr : &key_; }
 
   ExciteSummary Run();
@@ -49,12 +51,14 @@ struct ExciteController::Impl {
   void Send(std::size_t len, PeerAddress to);
   void SendShutdown();
   void WriteLogs();
+  void PrintStatus(std::int64_t now);
   [[noreturn]] void Fail(const std::string& why);
   void Finish();
 
   ExciteOptions o;
   AuthKey key_;
   UdpSocket socket;
+  StatusLine status;
   std::unique_ptr<ProtocolSession> session;
   ExciteSummary sum;
   int n = 0;
@@ -96,6 +100,7 @@ ExciteSummary ExciteController::Impl::Run() {
     std::int64_t now = 0;
     UdpRecvResult rr;
     if (Receive(&rr, &now)) Handle(rr.size, rr.from, now);
+    PrintStatus(now);
   }
   SendShutdown();
   Finish();
@@ -152,6 +157,19 @@ void ExciteController::Impl::Handle(std::size_t size, PeerAddress from, std::int
       std::fprintf(stderr, "excite: driver FAULT %u: %.*s\n", f.code, static_cast<int>(f.Reason().size()),
                    f.Reason().data());
   }
+}
+
+// On a terminal, every few seconds: how far the plan is, rows logged, ticks missed.
+void ExciteController::Impl::PrintStatus(std::int64_t now) {
+  if (!status.Due(now)) return;
+  if (!session->in_run()) {
+    std::fprintf(stderr, "excite: waiting for the driver's HELLO on %s\n", sum.listen.c_str());
+    return;
+  }
+  const double total = rate > 0 ? static_cast<double>(sum.plan_ticks) / rate : 0;
+  const std::size_t rows = logs.empty() ? 0 : logs.front().size();
+  std::fprintf(stderr, "excite: t %.1f of %.1f s (plan), %zu rows, %llu missed ticks\n", session->plant_time() - t_first,
+               total, rows, static_cast<unsigned long long>(sum.missed_ticks));
 }
 
 // A HELLO accepted: the plan is made at the driver's rate, the logs restart.

@@ -15,6 +15,7 @@
 #include "pneuma/hardware/protocol/wire_protocol.h"
 #include "pneuma/common/quantile.h"
 #include "pneuma/common/realtime_priority.h"
+#include "pneuma/common/status_line.h"
 #include "pneuma/common/tracking_error.h"
 #include "pneuma/hardware/protocol/key_file.h"
 #include "pneuma/runners/loops/tick_log.h"
@@ -57,6 +58,7 @@ class UdpControllerLoop {
   void FillSample(const SessionAction& a, uint64_t t_recv);
   void Record(const SessionAction& a, const ReplyOutcome& r, uint16_t flags, double latency_us, uint64_t t_recv);
   void ReportPlannerFailures(uint64_t now);
+  void PrintStatus(uint64_t now);
   void SendFault(const FaultMessage& fault, PeerAddress to);
   void Send(size_t len, PeerAddress to);
   void Shutdown();
@@ -85,6 +87,7 @@ class UdpControllerLoop {
   uint64_t started_ns_ = 0;
   // Planner failure episodes (FAULT 2): from the first failed plan to the
   // next good one, seen through the planner's counters.
+  StatusLine status_;
   RateLimiter planner_faults_;
   uint64_t seen_failures_ = 0, seen_successes_ = 0;
   bool planner_failing_ = false;
@@ -112,6 +115,7 @@ UdpControllerLoop::UdpControllerLoop(Controller& c, const UdpLoopOptions& o)
       period_us_(1e6 / o.rate_hz),
       pressure_error_(static_cast<size_t>(c.n_act())),
       angle_error_(static_cast<size_t>(c.n_joints())),
+      status_(o.status_lines),
       planner_faults_(o.planner_fault_interval_ns) {
   if (o.on_bound) o.on_bound(socket_.local_port(), o.on_bound_ctx);
   ReserveRecords();
@@ -153,12 +157,29 @@ UdpLoopSummary UdpControllerLoop::Run() {
     const UdpRecvResult rr = socket_.RecvFrom(in_, sizeof in_, 20000);
     if (rr.status == UdpStatus::kTruncated) ++summary_.oversized;  // bigger than any protocol datagram
     if (rr.status == UdpStatus::kOk) HandleDatagram(rr.size, rr.from, NowNs());
+    PrintStatus(NowNs());
   }
   c_.StopPlanner();
   Shutdown();
   Summarize();
   CommitLog();
   return summary_;
+}
+
+// On a terminal, every few seconds: plant time, ticks, late replies and the
+// tracking error so far (mean RMSE over actuators, or over joints in rad).
+void UdpControllerLoop::PrintStatus(uint64_t now) {
+  if (!status_.Due(static_cast<int64_t>(now))) return;
+  const std::vector<TrackingError>& errors = nj_ > 0 ? angle_error_ : pressure_error_;
+  double rmse = 0;
+  for (const TrackingError& e : errors) rmse += e.Rmse();
+  if (!errors.empty()) rmse /= static_cast<double>(errors.size());
+  if (o_.duration_s > 0)
+    fmt::print(stderr, "mpc: t {:.1f} of {:g} s, ", session_.plant_time(), o_.duration_s);
+  else
+    fmt::print(stderr, "mpc: t {:.1f} s, ", session_.plant_time());
+  fmt::print(stderr, "{} states answered, {} late, {} safe, RMSE {:.4g} {}\n", summary_.states_answered,
+             summary_.late_replies, summary_.safe_replies, rmse, nj_ > 0 ? "rad" : "kPa");
 }
 
 void UdpControllerLoop::HandleDatagram(size_t size, PeerAddress from, uint64_t t_recv) {

@@ -1,3 +1,4 @@
+#include "pneuma/runners/studies/expected_cost.h"
 #include "pneuma/runners/studies/compare.h"
 
 #include <fmt/format.h>
@@ -40,7 +41,8 @@ RunSummary RunStudy(const StudySpec& spec, const std::vector<StudyEntry>& entrie
   std::vector<Problem> problems;
   for (const auto& p : spec.problems) problems.push_back(BuildProblem(p.config));
   std::vector<KeyedEntry> keyed;
-  for (const auto& e : entries) keyed.push_back({e.index, e.key});
+  for (const auto& e : entries)
+    keyed.push_back({e.index, e.key, ExpectedSolveCost(spec.problems[e.problem].config, e.solver)});
   const nlohmann::json common = {
       {"study", {{"name", spec.name}, {"hash", StudyHash(spec)}, {"n_entries", entries.size()}}}};
   return RunKeyedEntries(spec.name, keyed, o,

@@ -60,7 +60,9 @@ RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntr
   const nlohmann::json machine = MachineInfo();
   const std::string revision = GitRevision();
   const std::string name = o.shard_count > 1 ? fmt::format("{} shard {}/{}", label, o.shard_index, o.shard_count) : label;
-  Progress progress(name, static_cast<int>(todo.size()), o.progress);
+  std::vector<double> expected;
+  for (size_t i : todo) expected.push_back(entries[i].expected_cost);
+  Progress progress(name, std::move(expected), o.progress);
   std::mutex write_mu;
   std::atomic<size_t> next{0};
   std::atomic<int> failed{0};
@@ -80,7 +82,7 @@ RunSummary RunKeyedEntries(const std::string& label, const std::vector<KeyedEntr
         std::lock_guard<std::mutex> lock(write_mu);
         AppendJsonLine(o.out, line);
       }
-      progress.Tick();
+      progress.Tick(t);
     }
   };
   const int jobs = std::max(1, std::min<int>(o.jobs, static_cast<int>(todo.size())));

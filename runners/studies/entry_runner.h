@@ -29,6 +29,7 @@ struct RunSummary {
 struct KeyedEntry {
   int index = 0;     ///< position in the study's fixed order (shards take index mod N)
   std::string key;   ///< stable identity across runs
+  double expected_cost = 1;  ///< relative, for the progress ETA (expected_cost.h)
 };
 
 /// The output file is locked for the whole run (common/file_lock.h: a second

@@ -1,3 +1,4 @@
+#include "pneuma/runners/studies/expected_cost.h"
 #include "pneuma/runners/studies/sweep.h"
 
 #include <fmt/format.h>
@@ -40,6 +41,16 @@ ProblemConfig ApplyProblemKeys(const SweepSpec& spec, const SweepEntry& e) {
     if (!IsSolverKey(spec.axes[a].key)) keys.emplace_back(spec.axes[a].key, spec.axes[a].values[e.point[a]]);
   return ApplyProblemOverrides(spec.study.problems[e.problem].config, keys,
                                fmt::format("{} (sweep point {})", spec.origin, e.index));
+}
+
+// The entry's prior cost for the progress ETA (a bad point costs nothing: it fails at once).
+double ExpectedEntryCost(const SweepSpec& spec, const SweepEntry& e) {
+  try {
+    const ProblemConfig c = ApplyProblemKeys(spec, e);
+    return e.mode == "open_loop" ? ExpectedSolveCost(c, e.solver) : ExpectedClosedLoopCost(c, e.solver, spec.duration_s);
+  } catch (const std::exception&) {
+    return 1e-3;
+  }
 }
 
 std::unique_ptr<Solver> MakeEntrySolver(const SweepSpec& spec, const SweepEntry& e) {
@@ -199,7 +210,7 @@ std::string SweepHash(const SweepSpec& spec) {
 
 RunSummary RunSweep(const SweepSpec& spec, const std::vector<SweepEntry>& entries, const RunOptions& o) {
   std::vector<KeyedEntry> keyed;
-  for (const auto& e : entries) keyed.push_back({e.index, e.key});
+  for (const auto& e : entries) keyed.push_back({e.index, e.key, ExpectedEntryCost(spec, e)});
   const nlohmann::json common = {
       {"study", {{"name", spec.study.name}, {"hash", SweepHash(spec)}, {"n_entries", entries.size()}}}};
   const nlohmann::json closed_loop = {{"duration_s", spec.duration_s},
