@@ -109,6 +109,8 @@ SessionAction ProtocolSession::Handle(const std::uint8_t* data, std::size_t size
     case MessageType::kState: HandleState(data, size, from, now_ns, &action); break;
     case MessageType::kFault: HandleFault(data, size, from, now_ns, &action); break;
     case MessageType::kCommand:
+    case MessageType::kReference:     // DecodeHeader refuses 5 and 6 on this link;
+    case MessageType::kReferenceAck:  // listed so the switch stays exhaustive
       Drop(DropReason::kWrongType, DecodeResult::kOk, &header, now_ns, &action);
       break;
   }

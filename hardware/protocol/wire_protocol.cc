@@ -59,6 +59,10 @@ double GetF64(const std::uint8_t* p) {
   return x;
 }
 
+// The highest type each endpoint's framing takes (driver link: 1..4).
+constexpr std::uint16_t kDriverLinkMaxType = 4;
+constexpr std::uint16_t kReferenceMaxType = 6;
+
 bool NActOk(int n_act) { return n_act >= 1 && n_act <= kMaxActuators; }
 
 bool HeaderEncodable(const Header& h) {
@@ -101,12 +105,13 @@ std::size_t Seal(std::uint8_t* out, std::size_t size, const AuthKey* key) {
 std::size_t TagSize(const AuthKey* key) { return key ? kAuthTagSize : 0; }
 
 // Decodes and validates everything but the payload body; expect is the type
-// a typed decoder wants, or 0 for "any".
+// a typed decoder wants, or 0 for "any"; max_type is 4 on the driver link
+// and 6 on the reference endpoint.
 // With a key: the CRC first, then flag bit 2 and the tag (constant-time
 // compare). A datagram the size of an untagged one passes to the CRC and is
 // then unauthenticated, so "no tag" and "wrong tag" count alike.
 DecodeResult DecodeFraming(const std::uint8_t* data, std::size_t size, std::uint16_t expect,
-                           Header* h, const AuthKey* key) {
+                           std::uint16_t max_type, Header* h, const AuthKey* key) {
   if (size < kHeaderSize) return DecodeResult::kTooShort;
   if (Get32(data + kOffMagic) != kWireMagic) return DecodeResult::kBadMagic;
   if (Get16(data + kOffVersion) != kWireVersion) return DecodeResult::kBadVersion;
@@ -129,7 +134,7 @@ DecodeResult DecodeFraming(const std::uint8_t* data, std::size_t size, std::uint
   }
 
   const std::uint16_t type = Get16(data + kOffType);
-  if (type < 1 || type > 4) return DecodeResult::kBadType;
+  if (type < 1 || type > max_type) return DecodeResult::kBadType;
   if (expect != 0 && type != expect) return DecodeResult::kBadType;
   const std::uint16_t n_act = Get16(data + kOffNAct);
   if (!NActOk(n_act)) return DecodeResult::kBadNAct;
@@ -154,6 +159,16 @@ DecodeResult DecodeFraming(const std::uint8_t* data, std::size_t size, std::uint
       if (payload_len != FaultPayloadLength(reason_len)) return DecodeResult::kBadReasonLength;
       break;
     }
+    case MessageType::kReference: {
+      if (payload_len < kReferenceFixedLength || payload_len > kMaxReferencePayload)
+        return DecodeResult::kBadPayloadLength;
+      const std::uint16_t n_points = Get16(data + kHeaderSize + 2);
+      if (payload_len != ReferencePayloadLength(n_points, n_act)) return DecodeResult::kBadPayloadLength;
+      break;
+    }
+    case MessageType::kReferenceAck:
+      if (payload_len != kReferenceAckPayloadLength) return DecodeResult::kBadPayloadLength;
+      break;
   }
   h->type = message_type;
   h->seq = Get32(data + kOffSeq);
@@ -305,13 +320,18 @@ AuthKey MakeAuthKey(const std::uint8_t* secret, std::size_t size) {
 
 DecodeResult DecodeHeader(const std::uint8_t* data, std::size_t size, Header* header,
                           const AuthKey* key) {
-  return DecodeFraming(data, size, 0, header, key);
+  return DecodeFraming(data, size, 0, kDriverLinkMaxType, header, key);
+}
+
+DecodeResult DecodeReferenceHeader(const std::uint8_t* data, std::size_t size, Header* header,
+                                   const AuthKey* key) {
+  return DecodeFraming(data, size, 0, kReferenceMaxType, header, key);
 }
 
 DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessage* out,
                          const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kState), &out->header, key);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kState), kDriverLinkMaxType, &out->header, key);
   if (r != DecodeResult::kOk) return r;
   const std::uint8_t* p = data + kHeaderSize;
   out->p_c = GetF64(p);
@@ -330,7 +350,8 @@ DecodeResult DecodeState(const std::uint8_t* data, std::size_t size, StateMessag
 DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMessage* out,
                            const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kCommand), &out->header, key);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kCommand), kDriverLinkMaxType, &out->header,
+                    key);
   if (r != DecodeResult::kOk) return r;
   const std::uint8_t* p = data + kHeaderSize;
   out->policy_age_ns = Get64(p);
@@ -345,7 +366,7 @@ DecodeResult DecodeCommand(const std::uint8_t* data, std::size_t size, CommandMe
 DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessage* out,
                          const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kHello), &out->header, key);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kHello), kDriverLinkMaxType, &out->header, key);
   if (r != DecodeResult::kOk) return r;
   out->rate_hz = GetF64(data + kHeaderSize);
   return DecodeResult::kOk;
@@ -354,12 +375,70 @@ DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessag
 DecodeResult DecodeFault(const std::uint8_t* data, std::size_t size, FaultMessage* out,
                          const AuthKey* key) {
   const DecodeResult r =
-      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kFault), &out->header, key);
+      DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kFault), kDriverLinkMaxType, &out->header, key);
   if (r != DecodeResult::kOk) return r;
   const std::uint8_t* p = data + kHeaderSize;
   out->code = Get32(p);
   out->reason_len = Get16(p + 4);  // <= 200: checked by DecodeFraming
   std::memcpy(out->reason.data(), p + 6, out->reason_len);
+  return DecodeResult::kOk;
+}
+
+std::size_t EncodeReference(const ReferenceMessage& msg, std::uint8_t* out, std::size_t capacity,
+                            const AuthKey* key) {
+  const Header& h = msg.header;
+  if (!HeaderEncodable(h)) return 0;
+  const std::size_t payload_len = ReferencePayloadLength(msg.n_points, h.n_act);
+  if (payload_len > kMaxReferencePayload) return 0;
+  const std::size_t size = kHeaderSize + payload_len;
+  if (capacity < size + TagSize(key)) return 0;
+  PutHeader(h, MessageType::kReference, payload_len, out, key);
+  std::uint8_t* p = out + kHeaderSize;
+  Put16(p, msg.mode);
+  Put16(p + 2, msg.n_points);
+  PutF64(p + 4, msg.t_start);
+  PutF64(p + 12, msg.dt);
+  p += kReferenceFixedLength;
+  const std::size_t n = static_cast<std::size_t>(msg.n_points) * h.n_act;
+  for (std::size_t i = 0; i < n; ++i, p += 8) PutF64(p, msg.values[i]);
+  return Seal(out, size, key);
+}
+
+std::size_t EncodeReferenceAck(const ReferenceAckMessage& msg, std::uint8_t* out, std::size_t capacity,
+                               const AuthKey* key) {
+  if (!HeaderEncodable(msg.header)) return 0;
+  const std::size_t size = kHeaderSize + kReferenceAckPayloadLength;
+  if (capacity < size + TagSize(key)) return 0;
+  PutHeader(msg.header, MessageType::kReferenceAck, kReferenceAckPayloadLength, out, key);
+  PutF64(out + kHeaderSize, msg.t_plant);
+  PutF64(out + kHeaderSize + 8, msg.t_start);
+  return Seal(out, size, key);
+}
+
+DecodeResult DecodeReference(const std::uint8_t* data, std::size_t size, ReferenceMessage* out,
+                             const AuthKey* key) {
+  const DecodeResult r = DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kReference),
+                                       kReferenceMaxType, &out->header, key);
+  if (r != DecodeResult::kOk) return r;
+  const std::uint8_t* p = data + kHeaderSize;
+  out->mode = Get16(p);
+  out->n_points = Get16(p + 2);
+  out->t_start = GetF64(p + 4);
+  out->dt = GetF64(p + 12);
+  p += kReferenceFixedLength;
+  // The framing checked 20 + 8 * n <= 65000, so n fits values.
+  const std::size_t n = static_cast<std::size_t>(out->n_points) * out->header.n_act;
+  for (std::size_t i = 0; i < n; ++i, p += 8) out->values[i] = GetF64(p);
+  return DecodeResult::kOk;
+}
+
+DecodeResult DecodeReferenceAck(const std::uint8_t* data, std::size_t size, ReferenceAckMessage* out,
+                                const AuthKey* key) {
+  const DecodeResult r = DecodeFraming(data, size, static_cast<std::uint16_t>(MessageType::kReferenceAck),
+                                       kReferenceMaxType, &out->header, key);
+  if (r != DecodeResult::kOk) return r;
+  out->t_plant = GetF64(data + kHeaderSize);
+  out->t_start = GetF64(data + kHeaderSize + 8);
   return DecodeResult::kOk;
 }
 

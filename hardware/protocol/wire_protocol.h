@@ -52,7 +52,11 @@ inline constexpr std::uint32_t kFaultProtocolError = 4;
 inline constexpr std::uint32_t kFaultBusy = 5;      ///< another peer's run (or commander) is live
 inline constexpr std::uint32_t kFaultShutdown = 6;  ///< the controller has stopped
 
-enum class MessageType : std::uint16_t { kState = 1, kCommand = 2, kHello = 3, kFault = 4 };
+/// Types 5 and 6 travel only on the reference endpoint (docs/reference-channel.md):
+/// DecodeHeader, the driver link's, rejects them as kBadType; DecodeReferenceHeader takes them.
+enum class MessageType : std::uint16_t {
+  kState = 1, kCommand = 2, kHello = 3, kFault = 4, kReference = 5, kReferenceAck = 6
+};
 
 /// The header fields a sender chooses. magic, version, payload_len and crc32
 /// are derived by the encoder and checked by the decoder.
@@ -100,6 +104,37 @@ struct FaultMessage {
   void SetReason(std::string_view text);
 };
 
+/// REFERENCE (commander -> controller, docs/reference-channel.md): targets
+/// streamed by a high-level controller. The codec checks the framing only
+/// (payload_len = 20 + 8 * n_points * n_act, at most 65000); what the values
+/// mean (mode, finiteness, ranges, n_points, dt) is ReferenceChannel's to
+/// check, because a bad value is answered with a FAULT 4 naming it, not dropped.
+inline constexpr std::uint16_t kReferenceModePressure = 1;  ///< one channel per actuator [Pa]
+inline constexpr std::uint16_t kReferenceModeTorque = 2;    ///< per joint: tau [N m], p_cc [Pa]
+inline constexpr std::size_t kReferenceFixedLength = 20;    ///< mode, n_points, t_start, dt
+inline constexpr std::size_t kMaxReferencePayload = 65000;  ///< bytes after the header, at most
+/// The most f64 values one REFERENCE can carry: (65000 - 20) / 8.
+inline constexpr std::size_t kMaxReferenceValues = (kMaxReferencePayload - kReferenceFixedLength) / 8;
+inline constexpr int kMaxReferencePoints = 4096;            ///< n_points is 1..4096
+
+struct ReferenceMessage {
+  Header header{MessageType::kReference};
+  std::uint16_t mode = kReferenceModePressure;
+  std::uint16_t n_points = 1;
+  double t_start = -1.0;  ///< plant time of point 0 [s]; negative: "now"
+  double dt = 0.0;        ///< spacing of the points [s]
+  /// Point-major: values[k * n_act + c] is channel c of point k; channels
+  /// = n_act in both modes (torque: [tau_j, p_cc_j] for joint j).
+  std::array<double, kMaxReferenceValues> values{};
+};
+
+/// REFERENCE_ACK (controller -> commander): seq of the REFERENCE applied.
+struct ReferenceAckMessage {
+  Header header{MessageType::kReferenceAck};
+  double t_plant = -1.0;  ///< the run's plant time when applied [s]; negative before any run
+  double t_start = 0.0;   ///< the t_start applied ("now" resolved) [s]
+};
+
 /// Why Decode* rejected a datagram. Checks run in this order (framing, then
 /// integrity, then meaning), so the first failing check is reported.
 enum class DecodeResult : std::uint8_t {
@@ -109,7 +144,7 @@ enum class DecodeResult : std::uint8_t {
   kBadVersion,         ///< not version 1
   kBadPayloadLength,   ///< datagram length != 32 + payload_len, or payload_len not the type's
   kBadCrc,             ///< CRC-32 mismatch
-  kBadType,            ///< type not 1..4, or not the type the Decode* function reads
+  kBadType,            ///< type not 1..4 (1..6 on the reference endpoint), or not the type the Decode* function reads
   kBadNAct,            ///< n_act not in 1..64
   kReservedFlags,      ///< a flag bit 2..15 is set
   kBadReasonLength,    ///< FAULT reason_len > 200, or 6 + reason_len != payload_len
@@ -131,6 +166,13 @@ constexpr std::size_t FaultPayloadLength(std::size_t reason_len) { return 6 + re
 inline constexpr std::size_t kMaxDatagramSize = kHeaderSize + StatePayloadLength(kMaxActuators);
 /// ... with an authentication tag: the receive buffer every end needs.
 inline constexpr std::size_t kMaxWireDatagramSize = kMaxDatagramSize + kAuthTagSize;
+/// REFERENCE and its ACK (the reference endpoint's datagrams).
+constexpr std::size_t ReferencePayloadLength(int n_points, int n_act) {
+  return kReferenceFixedLength + 8 * static_cast<std::size_t>(n_points) * static_cast<std::size_t>(n_act);
+}
+inline constexpr std::size_t kReferenceAckPayloadLength = 16;
+/// The reference endpoint's receive buffer: the largest REFERENCE with a tag.
+inline constexpr std::size_t kMaxReferenceWireSize = kHeaderSize + kMaxReferencePayload + kAuthTagSize;
 
 /// Encoders write one complete datagram (CRC included) into out and return
 /// the bytes written, or 0 when capacity is too small or the message is not
@@ -147,6 +189,13 @@ std::size_t EncodeHello(const HelloMessage& msg, std::uint8_t* out, std::size_t 
 std::size_t EncodeFault(const FaultMessage& msg, std::uint8_t* out, std::size_t capacity,
                         const AuthKey* key = nullptr);
 
+/// REFERENCE: 0 also when 20 + 8 * n_points * n_act > 65000. Mode and
+/// values are not checked (see ReferenceMessage).
+std::size_t EncodeReference(const ReferenceMessage& msg, std::uint8_t* out, std::size_t capacity,
+                            const AuthKey* key = nullptr);
+std::size_t EncodeReferenceAck(const ReferenceAckMessage& msg, std::uint8_t* out, std::size_t capacity,
+                               const AuthKey* key = nullptr);
+
 /// Validates the framing, CRC, (with a key) flag bit 2 and the tag, n_act,
 /// flags and the type's payload length (plus a FAULT's reason_len); does
 /// not read the rest of the payload. Use it to learn the type before
@@ -154,6 +203,12 @@ std::size_t EncodeFault(const FaultMessage& msg, std::uint8_t* out, std::size_t 
 /// checked; an encoder given the same key sets it again).
 DecodeResult DecodeHeader(const std::uint8_t* data, std::size_t size, Header* header,
                           const AuthKey* key = nullptr);
+
+/// DecodeHeader for the reference endpoint: types 1..6 (the receiver then
+/// refuses all but REFERENCE); a REFERENCE's payload_len must be
+/// 20 + 8 * n_points * n_act and at most 65000 (else kBadPayloadLength).
+DecodeResult DecodeReferenceHeader(const std::uint8_t* data, std::size_t size, Header* header,
+                                   const AuthKey* key = nullptr);
 
 /// Full decoders: DecodeHeader's checks, the type must be the function's
 /// (else kBadType), then the payload checks. On failure *out is unspecified.
@@ -165,6 +220,10 @@ DecodeResult DecodeHello(const std::uint8_t* data, std::size_t size, HelloMessag
                          const AuthKey* key = nullptr);
 DecodeResult DecodeFault(const std::uint8_t* data, std::size_t size, FaultMessage* out,
                          const AuthKey* key = nullptr);
+DecodeResult DecodeReference(const std::uint8_t* data, std::size_t size, ReferenceMessage* out,
+                             const AuthKey* key = nullptr);
+DecodeResult DecodeReferenceAck(const std::uint8_t* data, std::size_t size, ReferenceAckMessage* out,
+                                const AuthKey* key = nullptr);
 
 /// Re-seals a datagram the caller edited in place (tests, the fault relay):
 /// the CRC over header + payload, then with a key the tag after them.

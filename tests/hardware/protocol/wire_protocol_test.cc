@@ -508,4 +508,159 @@ TEST(WireProtocol, SeqNewerUsesSerialArithmetic) {
 }
 
 }  // namespace
+
+// ---- REFERENCE and REFERENCE_ACK (the reference endpoint) ----
+
+ReferenceMessage TwoPointReference() {
+  ReferenceMessage m;
+  m.header.seq = 7;
+  m.header.n_act = 2;
+  m.header.t_ns = 5;
+  m.mode = kReferenceModePressure;
+  m.n_points = 2;
+  m.t_start = -1.0;
+  m.dt = 0.01;
+  m.values[0] = 3e5;
+  m.values[1] = 4e5;
+  m.values[2] = 3.5e5;
+  m.values[3] = 4.5e5;
+  return m;
+}
+
+Bytes EncodeReferenceBytes(const ReferenceMessage& m, const AuthKey* key = nullptr) {
+  Bytes out(kMaxReferenceWireSize);
+  out.resize(EncodeReference(m, out.data(), out.size(), key));
+  return out;
+}
+
+TEST(WireProtocol, ReferenceByteLayoutMatchesSpec) {
+  const Bytes b = EncodeReferenceBytes(TwoPointReference());
+  // Built with Python struct '<IHHIHHQII' + '<HHdd' + '<4d' and zlib.crc32.
+  const Bytes expected = {
+      0x50, 0x4E, 0x4D, 0x31, 0x01, 0x00, 0x05, 0x00, 0x07, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00, 0x00,
+      0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x34, 0x00, 0x00, 0x00,                          // payload_len 52 = 20 + 8 * 2 * 2
+      0x23, 0x18, 0xF5, 0x81,                          // crc32
+      0x01, 0x00, 0x02, 0x00,                          // mode 1, n_points 2
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xF0, 0xBF,  // t_start -1.0
+      0x7B, 0x14, 0xAE, 0x47, 0xE1, 0x7A, 0x84, 0x3F,  // dt 0.01
+      0x00, 0x00, 0x00, 0x00, 0x80, 0x4F, 0x12, 0x41, 0x00, 0x00, 0x00, 0x00, 0x00, 0x6A, 0x18, 0x41,
+      0x00, 0x00, 0x00, 0x00, 0xC0, 0x5C, 0x15, 0x41, 0x00, 0x00, 0x00, 0x00, 0x40, 0x77, 0x1B, 0x41};
+  EXPECT_EQ(b, expected);
+}
+
+TEST(WireProtocol, ReferenceAckByteLayoutMatchesSpec) {
+  ReferenceAckMessage m;
+  m.header.seq = 7;
+  m.header.n_act = 2;
+  m.header.t_ns = 9;
+  m.t_plant = 1.5;
+  m.t_start = 1.25;
+  Bytes b(kMaxWireDatagramSize);
+  b.resize(EncodeReferenceAck(m, b.data(), b.size()));
+  const Bytes expected = {
+      0x50, 0x4E, 0x4D, 0x31, 0x01, 0x00, 0x06, 0x00, 0x07, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00, 0x00,
+      0x09, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x10, 0x00, 0x00, 0x00, 0xE7, 0x2D, 0xC9, 0xFC,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xF8, 0x3F, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xF4, 0x3F};
+  EXPECT_EQ(b, expected);
+  ReferenceAckMessage d;
+  ASSERT_EQ(DecodeReferenceAck(b.data(), b.size(), &d), DecodeResult::kOk);
+  EXPECT_EQ(d.header.seq, 7u);
+  EXPECT_EQ(d.t_plant, 1.5);
+  EXPECT_EQ(d.t_start, 1.25);
+}
+
+TEST(WireProtocol, ReferenceRoundTripsAtEverySize) {
+  std::mt19937_64 rng(15);
+  for (int n_act : {1, 2, 7, 64}) {
+    const int max_points = static_cast<int>((kMaxReferencePayload - kReferenceFixedLength) / (8u * n_act));
+    for (int n_points : {0, 1, 2, max_points}) {
+      ReferenceMessage m;
+      m.header = RandomHeader(rng, n_act);
+      m.mode = static_cast<std::uint16_t>(rng());  // the codec carries any mode: meaning is the channel's
+      m.n_points = static_cast<std::uint16_t>(n_points);
+      m.t_start = RandomDouble(rng);
+      m.dt = RandomDouble(rng);
+      for (int i = 0; i < n_points * n_act; ++i) m.values[i] = RandomDouble(rng);
+      const Bytes b = EncodeReferenceBytes(m);
+      ASSERT_EQ(b.size(), kHeaderSize + ReferencePayloadLength(n_points, n_act)) << n_act << " " << n_points;
+      ReferenceMessage d;
+      ASSERT_EQ(DecodeReference(b.data(), b.size(), &d), DecodeResult::kOk);
+      EXPECT_EQ(d.header.seq, m.header.seq);
+      EXPECT_EQ(d.header.n_act, m.header.n_act);
+      EXPECT_EQ(d.header.type, MessageType::kReference);
+      EXPECT_EQ(d.mode, m.mode);
+      EXPECT_EQ(d.n_points, m.n_points);
+      EXPECT_EQ(d.t_start, m.t_start);
+      EXPECT_EQ(d.dt, m.dt);
+      for (int i = 0; i < n_points * n_act; ++i) ASSERT_EQ(d.values[i], m.values[i]);
+    }
+  }
+}
+
+TEST(WireProtocol, ReferenceOver65000BytesIsNotEncodedAndDecodesAsBadLength) {
+  ReferenceMessage m = TwoPointReference();
+  m.header.n_act = 64;
+  m.n_points = 127;  // 20 + 8 * 127 * 64 = 65044 > 65000
+  std::vector<std::uint8_t> out(kMaxReferenceWireSize + 1024);
+  EXPECT_EQ(EncodeReference(m, out.data(), out.size()), 0u);
+  // Forged by hand: the framing refuses it whatever the CRC says.
+  const std::size_t payload = ReferencePayloadLength(127, 64);
+  Bytes b(kHeaderSize + payload, 0);
+  m.n_points = 1;
+  Bytes one = EncodeReferenceBytes(m);
+  std::copy(one.begin(), one.begin() + kHeaderSize + 4, b.begin());
+  Put32(b, 24, static_cast<std::uint32_t>(payload));
+  Put16(b, kHeaderSize + 2, 127);
+  Reseal(b);
+  Header h;
+  EXPECT_EQ(DecodeReferenceHeader(b.data(), b.size(), &h), DecodeResult::kBadPayloadLength);
+}
+
+TEST(WireProtocol, ReferencePayloadLengthMustMatchNPoints) {
+  Bytes b = EncodeReferenceBytes(TwoPointReference());
+  Put16(b, kHeaderSize + 2, 3);  // says 3 points, carries 2
+  Reseal(b);
+  Header h;
+  EXPECT_EQ(DecodeReferenceHeader(b.data(), b.size(), &h), DecodeResult::kBadPayloadLength);
+  b = EncodeReferenceBytes(TwoPointReference());
+  b.pop_back();  // datagram shorter than 32 + payload_len
+  EXPECT_EQ(DecodeReferenceHeader(b.data(), b.size(), &h), DecodeResult::kBadPayloadLength);
+  Bytes ack(kMaxWireDatagramSize);
+  ack.resize(EncodeReferenceAck(ReferenceAckMessage{}, ack.data(), ack.size()));
+  Put32(ack, 24, 15);
+  ack.pop_back();
+  Reseal(ack);
+  EXPECT_EQ(DecodeReferenceHeader(ack.data(), ack.size(), &h), DecodeResult::kBadPayloadLength);
+}
+
+TEST(WireProtocol, ReferenceTypesOnlyOnTheReferenceEndpoint) {
+  const Bytes b = EncodeReferenceBytes(TwoPointReference());
+  Header h;
+  EXPECT_EQ(DecodeHeader(b.data(), b.size(), &h), DecodeResult::kBadType);  // the driver link
+  ASSERT_EQ(DecodeReferenceHeader(b.data(), b.size(), &h), DecodeResult::kOk);
+  EXPECT_EQ(h.type, MessageType::kReference);
+  ReferenceAckMessage ack;
+  EXPECT_EQ(DecodeReferenceAck(b.data(), b.size(), &ack), DecodeResult::kBadType);
+  Bytes seven = b;
+  Put16(seven, 6, 7);
+  Reseal(seven);
+  EXPECT_EQ(DecodeReferenceHeader(seven.data(), seven.size(), &h), DecodeResult::kBadType);
+}
+
+TEST(WireProtocol, ReferenceWithKeyCarriesTagAndFlag) {
+  std::array<std::uint8_t, 32> secret{};
+  secret.fill(0x5A);
+  const AuthKey key = MakeAuthKey(secret.data(), secret.size());
+  const Bytes b = EncodeReferenceBytes(TwoPointReference(), &key);
+  ASSERT_EQ(b.size(), kHeaderSize + ReferencePayloadLength(2, 2) + kAuthTagSize);
+  EXPECT_EQ(b[14] & kFlagAuthenticated, kFlagAuthenticated);
+  ReferenceMessage d;
+  EXPECT_EQ(DecodeReference(b.data(), b.size(), &d, &key), DecodeResult::kOk);
+  EXPECT_EQ(d.header.flags, 0);
+  EXPECT_EQ(DecodeReference(b.data(), b.size(), &d), DecodeResult::kBadPayloadLength);  // no key: the tag is extra
+  const Bytes plain = EncodeReferenceBytes(TwoPointReference());
+  EXPECT_EQ(DecodeReference(plain.data(), plain.size(), &d, &key), DecodeResult::kUnauthenticated);
+}
+
 }  // namespace pneuma
