@@ -8,6 +8,8 @@
 
 namespace pneuma {
 
+class ReferenceStream;  // runners/control/streamed_reference.h
+
 struct PlannerStats {
   uint64_t plans = 0, failures = 0, overruns = 0;  ///< overrun: a plan took longer than dt
   uint64_t last_iterations = 0;
@@ -38,6 +40,13 @@ class Controller {
   /// j's estimated and desired angle at s [rad] (for logs and metrics).
   virtual int n_joints() const { return 0; }
   virtual void Angle(int, const PlantSample&, double& th, double& th_des) const { th = th_des = 0; }
+  /// Streamed targets (docs/reference-channel.md): empty when this
+  /// controller can track a ReferenceStream, else why not (for the CLI).
+  virtual std::string StreamRefusal() const { return name() + " cannot follow a streamed reference"; }
+  /// Track `stream` (not owned; outlives the controller's use): once its
+  /// target is active it replaces the problem's pressure references, at
+  /// every node of every plan and in DesiredPressure. Before StartPlanner.
+  virtual void UseStream(ReferenceStream*) {}
   virtual void StartPlanner() {}
   virtual void StopPlanner() {}
   virtual PlannerStats planner_stats() const { return {}; }

@@ -122,9 +122,14 @@ double MpcController::PrepareHorizon(const PlantSample& s) {
   const double t_plan = ahead ? s.t + problem_.dt : s.t;
   // Receding horizon: reuse the overlapping reference samples, unless the
   // offset-free shift edited them last time.
+  // A streamed target (once active) overwrites the pressure references at
+  // every node, so the reuse of the last samples does not apply.
   const bool offset_free = settings_.disturbance_gain > 0;
-  if (offset_free) problem_.SetStartTime(t_plan, inputs_.data());
+  const StreamedTarget* target = stream_ ? &stream_->ForPlanner() : nullptr;
+  const bool streamed = target && target->active();
+  if (offset_free || streamed) problem_.SetStartTime(t_plan, inputs_.data());
   else problem_.AdvanceStartTime(t_plan, inputs_.data());
+  if (streamed) WriteStreamedReferences(*target);
   last_x_model_ = x0_;
   prediction_t_ = s.t;
   have_prediction_ = x0_.allFinite();
@@ -221,7 +226,39 @@ void MpcController::ShiftReferences() {
   shift(problem_, 0);
 }
 
+// The commander's target at each node, in the model's unit (MPa), into the
+// stacked samples and (separable problems) each actuator's block.
+void MpcController::WriteStreamedReferences(const StreamedTarget& target) {
+  const int nr = problem_.n_ref();
+  for (int k = 0; k <= problem_.N; ++k) {
+    const double t = problem_.t0 + k * problem_.dt;
+    for (int a = 0; a < n_act_; ++a) {
+      const double p = target.At(a, t) * 1e-6;
+      problem_.ref[static_cast<size_t>(k) * nr + problem_.pressure_ref_index[a]] = p;
+      if (!problem_.separable()) continue;
+      Problem& b = problem_.blocks[a];
+      b.ref[static_cast<size_t>(k) * b.n_ref() + b.pressure_ref_index[0]] = p;
+    }
+  }
+}
+
+std::string MpcController::StreamRefusal() const {
+  if (state_map_->n_joints() > 0)
+    return fmt::format("problem '{}' tracks a joint angle, and a streamed reference sets chamber pressures; "
+                       "use a pressure-tracking problem (docs/reference-channel.md, \"Joint problems\")",
+                       problem_.name);
+  for (int a = 0; a < n_act_; ++a)
+    if (problem_.pressure_ref_index[a] < 0 ||
+        (problem_.separable() && problem_.blocks[a].pressure_ref_index[0] < 0))
+      return fmt::format("problem '{}' has no pressure reference for actuator {}", problem_.name, a);
+  return "";
+}
+
 double MpcController::DesiredPressure(int a, double t) const {
+  if (stream_) {
+    const StreamedTarget& target = stream_->ForReplies();  // the reply thread's reader
+    if (target.active()) return target.At(a, t);
+  }
   const Problem& p = problem_.separable() ? problem_.blocks[a] : problem_;
   const int channel = problem_.separable() ? p.pressure_ref_index[0] : p.pressure_ref_index[a];
   return channel < 0 ? std::nan("") : p.references[channel]->At(t) * 1e6;

@@ -12,6 +12,7 @@
 #include "pneuma/problems/problem_config.h"
 #include "pneuma/runners/control/controller.h"
 #include "pneuma/runners/control/state_map.h"
+#include "pneuma/runners/control/streamed_reference.h"
 #include "pneuma/runners/control/triple_buffer.h"
 #include "pneuma/solvers/policy.h"
 #include "pneuma/solvers/solver.h"
@@ -58,6 +59,8 @@ class MpcController final : public Controller {
   double DesiredPressure(int a, double t) const override;
   int n_joints() const override { return state_map_->n_joints(); }
   void Angle(int j, const PlantSample& s, double& th, double& th_des) const override;
+  std::string StreamRefusal() const override;
+  void UseStream(ReferenceStream* stream) override { stream_ = stream; }
   void StartPlanner() override;
   void StopPlanner() override;
   PlannerStats planner_stats() const override;
@@ -79,9 +82,11 @@ class MpcController final : public Controller {
   const Trajectory* ShiftedWarmStart(double t_plan);  // nullptr when none applies
   bool SolveAndPublish(const PlantSample& s, double t_plan, const Trajectory* warm);
   void ShiftReferences();
+  void WriteStreamedReferences(const StreamedTarget& target);
   void PlannerLoop();
 
   Problem problem_;
+  ReferenceStream* stream_ = nullptr;  // commander's targets (not owned), or none
   std::unique_ptr<StateMap> state_map_;
   std::unique_ptr<Solver> solver_;
   MpcSettings settings_;

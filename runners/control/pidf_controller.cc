@@ -6,6 +6,7 @@
 
 #include "pneuma/models/parametric.h"
 #include "pneuma/problems/build_problem.h"
+#include "pneuma/runners/control/streamed_reference.h"
 
 namespace pneuma {
 
@@ -24,6 +25,10 @@ void PidfController::Reset() {
 }
 
 double PidfController::DesiredPressure(int a, double t) const {
+  if (stream_) {
+    const StreamedTarget& target = stream_->ForReplies();  // Reply and the metrics: the reply thread
+    if (target.active()) return target.At(a, t);
+  }
   const Problem& p = problem_.separable() ? problem_.blocks[a] : problem_;
   return p.references.empty() ? std::nan("") : p.references[0]->At(t) * 1e6;
 }

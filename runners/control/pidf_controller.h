@@ -33,10 +33,13 @@ class PidfController final : public Controller {
   void PlanNow(const PlantSample&) override {}
   ReplyOutcome Reply(const PlantSample& s, uint64_t now_ns, double* u) override;
   double DesiredPressure(int a, double t) const override;
+  std::string StreamRefusal() const override { return ""; }
+  void UseStream(ReferenceStream* stream) override { stream_ = stream; }
 
  private:
   double FeedForward(double p_des, double p_c, double p_r) const;
   Problem problem_;
+  ReferenceStream* stream_ = nullptr;  // commander's targets (not owned), or none
   ProblemConfig config_;
   PidfGains gains_;
   int n_act_ = 0;

@@ -4,10 +4,14 @@
 // and the stacked hand and a single chamber; and none in the PIDF reply.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <memory>
+
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/pidf_controller.h"
 #include "pneuma/runners/control/plant.h"
+#include "pneuma/runners/control/streamed_reference.h"
 #include "pneuma/solvers/registry.h"
 #include "tests/support/malloc_counter.h"
 
@@ -78,6 +82,34 @@ TEST(MpcNoAlloc, PidfReplyAllocatesNothing) {
   auto plant = MakeModelPlant(cfg);
   const Counts n = CountOverTicks(c, *plant, 3, 50, false);
   EXPECT_EQ(n.plan + n.reply, 0);
+}
+
+
+// A commander's REFERENCE applied (the receiving thread) and sampled at
+// every node (planner) and in the metrics (reply thread): no allocation,
+// the biggest REFERENCE included.
+TEST(MpcNoAlloc, StreamedReferenceApplyAndSamplingAllocateNothing) {
+  if (!test::kMallocCounterActive) GTEST_SKIP() << "malloc is owned by the sanitizer runtime";
+  const ProblemConfig cfg = ShippedProblemConfig("chamber-sine");
+  MpcController c(cfg, MakeSolver("boxddp"), MpcSettings{});
+  ReferenceStream stream(c.n_act(), TorqueMapping{});
+  c.UseStream(&stream);
+  auto m = std::make_unique<ReferenceMessage>();
+  m->header.n_act = 1;
+  m->dt = 0.001;
+  for (int points : {1, kMaxReferencePoints, kMaxReferencePoints, 2}) {
+    m->n_points = static_cast<std::uint16_t>(points);
+    m->t_start = 0.5 * points * 1e-3;
+    for (int k = 0; k < points; ++k) m->values[k] = 2e5 + 50.0 * k;
+    EXPECT_EQ(test::CountAllocations([&] { stream.Apply(*m, 0.1, true, 1e5, 6e5); }), 0) << points;
+  }
+  auto plant = MakeModelPlant(cfg);
+  const Counts n = CountOverTicks(c, *plant, 3, 20, true);
+  EXPECT_EQ(n.plan, 0);
+  EXPECT_EQ(n.reply, 0);
+  double p_des = 0;
+  EXPECT_EQ(test::CountAllocations([&] { p_des = c.DesiredPressure(0, 0.3); }), 0);
+  EXPECT_TRUE(std::isfinite(p_des));
 }
 
 }  // namespace
