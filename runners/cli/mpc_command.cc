@@ -1,7 +1,9 @@
 // `pneuma mpc --solver NAME|winner:PATH --listen udp://127.0.0.1:PORT --problem FILE
-//   [--feedback 0.2] [--duration S] [--log FILE] [--controller mpc|pidf] [--bind HOST] ...`
+//   [--feedback 0.2] [--duration S] [--log FILE] [--controller mpc|pidf] [--bind HOST]
+//   [--reference udp://127.0.0.1:PORT] ...`
 // Bind rule: --listen must be a loopback address unless --bind names the
-// address explicitly (hardware/udp.h ResolveBindAddress).
+// address explicitly (hardware/udp.h ResolveBindAddress); --reference, the
+// commander's endpoint (docs/reference-channel.md), follows the same rule.
 #include <fmt/core.h>
 
 #include <atomic>
@@ -34,6 +36,7 @@ namespace {
 struct MpcOptions {
   std::string solver = "boxddp";
   std::string listen;
+  std::string reference;  // empty: the problem file's references only
   std::string bind;  // empty: loopback only
   std::string key_file;  // empty: no authentication
   std::string inject_planner_faults;  // test-only: KIND@START+LENGTH,...
@@ -135,6 +138,8 @@ void RunMpc(const MpcOptions& o) {
   if (o.listen.empty()) throw std::invalid_argument("--listen is required");
   GuardOutputFiles({o.log, o.summary}, o.force);
   const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
+  PeerAddress reference{};
+  if (!o.reference.empty()) reference = ResolveBindAddress(o.reference, o.bind, "--reference", "--bind");
   std::vector<PlannerFaultWindow> planner_faults = ParsePlannerFaults(o.inject_planner_faults);
   if (!planner_faults.empty() && o.controller != "mpc")
     throw std::invalid_argument("--inject-planner-faults needs --controller mpc (the PIDF has no planner)");
@@ -146,6 +151,10 @@ void RunMpc(const MpcOptions& o) {
   } else {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
+  if (!o.reference.empty()) {
+    if (const std::string why = controller->StreamRefusal(); !why.empty())
+      throw std::invalid_argument("--reference: " + why);
+  }
   const StopSignals signals;
   UdpLoopOptions lo;
   lo.listen = FormatUdpUrl(listen);
@@ -154,6 +163,13 @@ void RunMpc(const MpcOptions& o) {
   SetTick(o, config, lo);
   if (const std::string w = UnauthenticatedBindWarning("mpc", listen, !o.key_file.empty()); !w.empty())
     fmt::print(stderr, "{}\n", w);
+  if (!o.reference.empty()) {
+    lo.reference = FormatUdpUrl(reference);
+    lo.joint = TorqueMapping{config.joint.area, config.joint.r_p};
+    if (const std::string w = UnauthenticatedBindWarning("mpc --reference", reference, !o.key_file.empty());
+        !w.empty())
+      fmt::print(stderr, "{}\n", w);
+  }
   lo.log_path = o.log;
   lo.force = o.force;
   lo.synchronous_planning = o.sync;
@@ -165,6 +181,9 @@ void RunMpc(const MpcOptions& o) {
     fmt::print(stderr, "mpc: listening on {}:{}\n", *static_cast<const std::string*>(h), port);
   };
   lo.on_bound_ctx = &host;
+  lo.on_reference_bound = [](int port, void* h) {
+    fmt::print(stderr, "mpc: reference channel on {}:{}\n", *static_cast<const std::string*>(h), port);
+  };
   // Test-only planner faults, played beside the loop from its start.
   std::atomic<bool> loop_done{false};
   std::thread injector;
@@ -193,6 +212,10 @@ void RunMpc(const MpcOptions& o) {
              s.states_answered, s.late_replies, s.safe_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max,
              s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.reply_scheduling, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
              s.faults_suppressed, s.faults_received);
+  if (s.reference_enabled)
+    fmt::print(stderr, "mpc: references accepted {}, refused {} (busy {}), repeated {}, dropped {}, commanders {}\n",
+               s.references_accepted, s.references_refused, s.references_busy, s.references_repeated,
+               s.references_dropped, s.commanders);
   std::cout << j.dump() << std::endl;
   if (!o.summary.empty()) WriteFileAtomic(o.summary, j.dump(2) + "\n", o.force);
 }
@@ -208,6 +231,9 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_option("--listen", o->listen,
                   "Address to bind, udp://127.0.0.1:PORT (loopback unless --bind names another address); "
                   "required unless --print-config");
+  cmd->add_option("--reference", o->reference,
+                  "Reference channel: bind udp://127.0.0.1:PORT for a commander streaming targets (same bind rule "
+                  "and --key-file as --listen; pressure-tracking problems only; docs/reference-channel.md)");
   cmd->add_flag("--print-config", o->print_config,
                 "Print exactly what would run (solver, settings, planner, N, dt, weights, model, source) and exit");
   cmd->add_option("--bind", o->bind,

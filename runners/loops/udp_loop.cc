@@ -8,6 +8,8 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <memory>
+#include <stdexcept>
 
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/protocol/protocol_session.h"
@@ -18,6 +20,7 @@
 #include "pneuma/common/realtime_priority.h"
 #include "pneuma/common/tracking_error.h"
 #include "pneuma/hardware/protocol/key_file.h"
+#include "pneuma/runners/loops/reference_endpoint.h"
 
 namespace pneuma {
 namespace {
@@ -69,6 +72,7 @@ class UdpControllerLoop {
   void SendFault(const FaultMessage& fault, PeerAddress to);
   void Send(size_t len, PeerAddress to);
   void Shutdown();
+  void PublishRunClock();
   void Summarize();
   void WriteLog() const;
 
@@ -80,6 +84,11 @@ class UdpControllerLoop {
   bool has_key_;
   UdpSocket socket_;
   ProtocolSession session_;
+  // The reference channel, when enabled: the stream the controller tracks,
+  // the run as the reference thread may read it, and that thread's endpoint.
+  std::unique_ptr<ReferenceStream> stream_;
+  RunClock run_clock_;
+  std::unique_ptr<ReferenceEndpoint> reference_;
   const int n_, nj_;
   const double period_us_;
   UdpLoopSummary summary_;
@@ -123,7 +132,14 @@ UdpControllerLoop::UdpControllerLoop(Controller& c, const UdpLoopOptions& o)
       pressure_error_(static_cast<size_t>(c.n_act())),
       angle_error_(static_cast<size_t>(c.n_joints())),
       planner_faults_(o.planner_fault_interval_ns) {
+  if (!o.reference.empty()) {
+    if (const std::string why = c.StreamRefusal(); !why.empty()) throw std::invalid_argument("--reference: " + why);
+    stream_ = std::make_unique<ReferenceStream>(n_, o.joint);
+    c.UseStream(stream_.get());
+    reference_ = std::make_unique<ReferenceEndpoint>(ParseUdpUrl(o.reference), n_, key(), *stream_, run_clock_);
+  }
   if (o.on_bound) o.on_bound(socket_.local_port(), o.on_bound_ctx);
+  if (reference_ && o.on_reference_bound) o.on_reference_bound(reference_->port(), o.on_bound_ctx);
   ReserveRecords();
 }
 
@@ -162,12 +178,14 @@ bool UdpControllerLoop::Finished() const {
 
 UdpLoopSummary UdpControllerLoop::Run() {
   StartPlanning();
+  if (reference_) reference_->Start();
   while (!Finished()) {
     const UdpRecvResult rr = socket_.RecvFrom(in_, sizeof in_, 20000);
     if (rr.status == UdpStatus::kTruncated) ++summary_.oversized;  // bigger than any protocol datagram
     if (rr.status == UdpStatus::kOk) HandleDatagram(rr.size, rr.from, NowNs());
   }
   c_.StopPlanner();
+  if (reference_) reference_->Stop();
   Shutdown();
   Summarize();
   WriteLog();
@@ -185,7 +203,19 @@ void UdpControllerLoop::HandleDatagram(size_t size, PeerAddress from, uint64_t t
   if (action.send_fault) {
     SendFault(action.fault, action.to);
   }
+  if (reference_ && (action.state_advanced || action.new_run)) PublishRunClock();
   ReportPlannerFailures(t_recv);
+}
+
+// After the reply: what the reference thread resolves "now" and clamps
+// torque targets with (plain atomics, never a lock on the reply path).
+void UdpControllerLoop::PublishRunClock() {
+  run_clock_.plant_time.store(session_.plant_time());
+  run_clock_.in_run.store(session_.in_run());
+  if (!session_.has_state()) return;
+  run_clock_.p_c.store(session_.latest_state().p_c);
+  run_clock_.p_r.store(session_.latest_state().p_r);
+  run_clock_.has_state.store(true);
 }
 
 void UdpControllerLoop::NoteSessionEvents(const SessionAction& a, uint64_t t_recv) {
@@ -318,12 +348,13 @@ void UdpControllerLoop::Send(size_t len, PeerAddress to) {
 // Spec "shutdown": one last COMMAND with every valve at its safe value, then
 // FAULT 6, so a lockstep driver ends its run and a real-time one knows.
 void UdpControllerLoop::Shutdown() {
+  const bool by_signal = o_.stop && o_.stop->load();
+  if (reference_) reference_->SendShutdown("shutdown: the controller has stopped");
   if (!session_.in_run()) return;
   CommandMessage cmd;
   cmd.header = session_.ShutdownCommandHeader();
   for (int i = 0; i < n_; ++i) cmd.u[i] = c_.u_safe();
   Send(EncodeCommand(cmd, out_, sizeof out_, key()), session_.peer());
-  const bool by_signal = o_.stop && o_.stop->load();
   SendFault(session_.ShutdownFault(by_signal ? "shutdown: the controller was stopped (signal)"
                                              : "shutdown: the controller's duration ended"),
             session_.peer());
@@ -363,6 +394,17 @@ void UdpControllerLoop::Summarize() {
     s.angle_rmse_rad.push_back(e.Rmse());
     s.angle_max_error_rad.push_back(e.max_abs);
   }
+  if (!reference_) return;
+  const ReferenceCounters& rc = reference_->counters();
+  s.reference_enabled = true;
+  s.references_accepted = rc.accepted;
+  s.references_refused = rc.Refused();
+  s.references_busy = rc.busy;
+  s.references_repeated = rc.repeated;
+  s.references_dropped = rc.Dropped();
+  s.references_unauthenticated = rc.unauthenticated;
+  s.commanders = rc.commanders;
+  s.reference_prefix_cuts = stream_->prefix_cuts();
 }
 
 void UdpControllerLoop::WriteLog() const {
@@ -421,6 +463,11 @@ nlohmann::json UdpLoopSummary::ToJson() const {
               {"3", faults_received_by_code[3]}, {"4", faults_received_by_code[4]},
               {"5", faults_received_by_code[5]}, {"6", faults_received_by_code[6]},
               {"other", faults_received_by_code[0]}}}}}};
+  if (reference_enabled)
+    j["reference"] = {{"accepted", references_accepted},   {"refused", references_refused},
+                      {"busy", references_busy},           {"repeated", references_repeated},
+                      {"dropped", references_dropped},     {"unauthenticated", references_unauthenticated},
+                      {"commanders", commanders},          {"prefix_cuts", reference_prefix_cuts}};
   // What the problem tracks: pressures per actuator, or joint angles.
   if (angle_rmse_rad.empty()) {
     j["rmse_kPa"] = rmse_kPa;

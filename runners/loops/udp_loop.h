@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pneuma/runners/control/controller.h"
+#include "pneuma/runners/control/streamed_reference.h"
 
 namespace pneuma {
 
@@ -24,6 +25,11 @@ struct UdpLoopOptions {
   /// Authenticate the link with this key (hardware/key_file.h; empty: no
   /// key). A bad key file throws std::invalid_argument naming it.
   std::string key_file;
+  /// The reference endpoint (docs/reference-channel.md), "udp://A.B.C.D:PORT"
+  /// already past the bind rule; empty: none. The key applies to it too.
+  std::string reference;
+  TorqueMapping joint;  ///< torque mode's joint geometry (the problem's joint model)
+  void (*on_reference_bound)(int port, void* ctx) = nullptr;  ///< with on_bound_ctx
   double settle_s = 0.25;       ///< tracking metrics skip the run's first settle_s of plant time
   std::string log_path;         ///< per-tick JSONL log (written at the end)
   bool force = false;           ///< the log may replace a regular file
@@ -63,6 +69,10 @@ struct UdpLoopSummary {
   std::string reply_scheduling;  ///< the reply thread's policy, e.g. "SCHED_FIFO 20"
   std::vector<double> rmse_kPa, max_error_kPa;  ///< per actuator (pressure-tracking problems)
   std::vector<double> angle_rmse_rad, angle_max_error_rad;  ///< per joint (the joint problem)
+  /// The reference endpoint's counters (when enabled): ToJson "reference".
+  bool reference_enabled = false;
+  uint64_t references_accepted = 0, references_refused = 0, references_repeated = 0, references_busy = 0;
+  uint64_t references_dropped = 0, references_unauthenticated = 0, commanders = 0, reference_prefix_cuts = 0;
   nlohmann::json ToJson() const;
 };
 

@@ -1,0 +1,211 @@
+// The reference channel end to end (docs/reference-channel.md): `pneuma rig`
+// (simulated) and `pneuma mpc --reference` as processes over loopback UDP,
+// this test as the commander. The tracked pressure follows a streamed step
+// that is not in the problem file (chamber-sine); a second commander is
+// busy while the first is live; joint problems refuse --reference.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "pneuma/common/clock.h"
+#include "pneuma/hardware/protocol/udp.h"
+#include "pneuma/hardware/protocol/wire_protocol.h"
+#include "tests/timing_scale.h"
+
+namespace {
+
+using namespace pneuma;
+const std::string kPneuma = std::string(PNEUMA_BINARY_DIR) + "/pneuma";
+
+pid_t Spawn(const std::vector<std::string>& args, const std::string& stderr_path) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    std::freopen(stderr_path.c_str(), "w", stderr);
+    std::freopen("/dev/null", "w", stdout);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int Wait(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Waits (at most 60 s) for `what` in the controller's stderr.
+bool Said(pid_t pid, const std::string& err, const std::string& what) {
+  for (int i = 0; i < 6000; ++i) {
+    if (ReadText(err).find(what) != std::string::npos) return true;
+    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
+    usleep(10000);
+  }
+  return false;
+}
+
+int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 12000; }
+
+std::string TempDir() {
+  char tmpl[] = "/tmp/pneuma_ref_XXXXXX";
+  return mkdtemp(tmpl);
+}
+
+// A one-point REFERENCE (held) at "now" for one actuator.
+std::vector<std::uint8_t> Step(std::uint32_t seq, double p_pa) {
+  auto m = std::make_unique<ReferenceMessage>();
+  m->header.seq = seq;
+  m->header.n_act = 1;
+  m->header.t_ns = static_cast<std::uint64_t>(MonoNs());
+  m->n_points = 1;
+  m->t_start = -1.0;
+  m->dt = 0.01;
+  m->values[0] = p_pa;
+  std::vector<std::uint8_t> b(kMaxReferenceWireSize);
+  b.resize(EncodeReference(*m, b.data(), b.size()));
+  return b;
+}
+
+// Sends b to `to` and returns the reply's type (0: none within 2 s); ack/fault filled.
+int Exchange(UdpSocket& s, const std::vector<std::uint8_t>& b, PeerAddress to, ReferenceAckMessage* ack,
+             FaultMessage* fault) {
+  s.SendTo(b.data(), b.size(), to);
+  std::uint8_t in[kMaxWireDatagramSize];
+  const UdpRecvResult r = s.RecvFrom(in, sizeof in, 2000000LL * pneuma_test::kTimingScale);
+  if (r.status != UdpStatus::kOk) return 0;
+  if (DecodeReferenceAck(in, r.size, ack) == DecodeResult::kOk) return 6;
+  if (DecodeFault(in, r.size, fault) == DecodeResult::kOk) return 4;
+  return -1;
+}
+
+struct Row {
+  double t, p_kPa, pdes_kPa;
+};
+
+std::vector<Row> ReadLog(const std::string& path) {
+  std::vector<Row> rows;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    rows.push_back({j["t"].get<double>(), j["p_kPa"][0].get<double>(), j["pdes_kPa"][0].get<double>()});
+  }
+  return rows;
+}
+
+TEST(ReferenceChannelE2E, TrackedPressureFollowsAStreamedStep) {
+  const std::string dir = TempDir();
+  const PeerAddress listen{kLoopbackIp, static_cast<std::uint16_t>(Port(20))};
+  const PeerAddress reference{kLoopbackIp, static_cast<std::uint16_t>(Port(21))};
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", FormatUdpUrl(listen), "--reference", FormatUdpUrl(reference),
+                           "--problem", "chamber-sine", "--log", dir + "/mpc.jsonl", "--summary", dir + "/mpc.json",
+                           "--rt-priority", "0"},
+                          dir + "/mpc.err");
+  ASSERT_TRUE(Said(mpc, dir + "/mpc.err", "mpc: reference channel on")) << ReadText(dir + "/mpc.err");
+  const int scale = pneuma_test::kTimingScale;
+  const pid_t rig = Spawn({kPneuma, "rig", "--controller", FormatUdpUrl(listen), "--n-act", "1", "--mode", "chamber",
+                           "--rate", "200", "--duration", std::to_string(5 * scale), "--summary", dir + "/rig.json"},
+                          dir + "/rig.err");
+  UdpSocket commander(PeerAddress{kLoopbackIp, 0}), other(PeerAddress{kLoopbackIp, 0});
+  ReferenceAckMessage a1, a2;
+  FaultMessage fault;
+  usleep(1000000 * scale);
+  ASSERT_EQ(Exchange(commander, Step(1, 250e3), reference, &a1, &fault), 6) << fault.Reason();
+  EXPECT_EQ(a1.header.seq, 1u);
+  EXPECT_GE(a1.t_plant, 0.0);           // in a run: its plant time
+  EXPECT_EQ(a1.t_start, a1.t_plant);    // "now" resolved to it
+  usleep(500000 * scale);
+  // Another commander while the first is live (< 1 s since its REFERENCE): busy, nothing changes.
+  ReferenceAckMessage unused;
+  EXPECT_EQ(Exchange(other, Step(1, 600e3), reference, &unused, &fault), 4);
+  EXPECT_EQ(fault.code, kFaultBusy);
+  usleep(500000 * scale);
+  // The commander keeps its lease with the same target, then steps it.
+  ASSERT_EQ(Exchange(commander, Step(2, 250e3), reference, &unused, &fault), 6) << fault.Reason();
+  usleep(500000 * scale);
+  ASSERT_EQ(Exchange(commander, Step(3, 480e3), reference, &a2, &fault), 6) << fault.Reason();
+  EXPECT_GT(a2.t_start, a1.t_start);
+  // A retransmission: the same ACK again.
+  ReferenceAckMessage again;
+  ASSERT_EQ(Exchange(commander, Step(3, 480e3), reference, &again, &fault), 6);
+  EXPECT_EQ(again.t_start, a2.t_start);
+  EXPECT_EQ(again.header.seq, 3u);
+  EXPECT_EQ(Wait(rig), 0) << ReadText(dir + "/rig.err");
+  kill(mpc, SIGTERM);
+  ASSERT_EQ(Wait(mpc), 0) << ReadText(dir + "/mpc.err");
+
+  const auto summary = nlohmann::json::parse(ReadText(dir + "/mpc.json"));
+  EXPECT_EQ(summary["reference"]["accepted"].get<int>(), 3);
+  EXPECT_EQ(summary["reference"]["busy"].get<int>(), 1);
+  EXPECT_EQ(summary["reference"]["repeated"].get<int>(), 1);
+  const std::vector<Row> rows = ReadLog(dir + "/mpc.jsonl");
+  double lo = 1e9, hi = -1e9;  // the problem's sine before the first REFERENCE
+  int n1 = 0, n2 = 0, n1_ok = 0, n2_ok = 0;
+  for (const Row& r : rows) {
+    if (r.t < a1.t_start - 0.05) {
+      lo = std::min(lo, r.pdes_kPa);
+      hi = std::max(hi, r.pdes_kPa);
+    } else if (r.t > a1.t_start + 0.6 && r.t < a2.t_start - 0.05) {
+      ++n1;
+      EXPECT_NEAR(r.pdes_kPa, 250.0, 1e-6) << r.t;
+      n1_ok += std::abs(r.p_kPa - 250.0) < 25.0;
+    } else if (r.t > a2.t_start + 0.6) {
+      ++n2;
+      EXPECT_NEAR(r.pdes_kPa, 480.0, 1e-6) << r.t;
+      n2_ok += std::abs(r.p_kPa - 480.0) < 25.0;
+    }
+  }
+  std::printf("sine %.0f..%.0f kPa before; at 250 kPa %d/%d ticks within 25 kPa, at 480 kPa %d/%d\n", lo, hi, n1_ok,
+              n1, n2_ok, n2);
+  EXPECT_GT(hi - lo, 100.0);  // the file's reference moved; the streamed one holds
+  ASSERT_GT(n1, 50);
+  ASSERT_GT(n2, 50);
+  // Loose (a loaded CI box may stall a tick): 90 % of the ticks settled.
+  EXPECT_GE(n1_ok, n1 * 9 / 10);
+  EXPECT_GE(n2_ok, n2 * 9 / 10);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReferenceChannelE2E, JointProblemRefusesReferenceAtStartUp) {
+  const std::string dir = TempDir();
+  const std::string problem = std::string(PNEUMA_SOURCE_DIR) + "/problems/files/joint-1dof-rig.yaml";
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", "udp://127.0.0.1:0", "--reference", "udp://127.0.0.1:0",
+                           "--problem", problem},
+                          dir + "/mpc.err");
+  EXPECT_EQ(Wait(mpc), 2);
+  const std::string err = ReadText(dir + "/mpc.err");
+  EXPECT_NE(err.find("--reference"), std::string::npos) << err;
+  EXPECT_NE(err.find("joint angle"), std::string::npos) << err;
+  EXPECT_EQ(err.find("listening"), std::string::npos) << err;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReferenceChannelE2E, ReferenceFollowsTheBindRule) {
+  const std::string dir = TempDir();
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", "udp://127.0.0.1:0", "--reference", "udp://0.0.0.0:0",
+                           "--problem", "chamber-sine"},
+                          dir + "/mpc.err");
+  EXPECT_EQ(Wait(mpc), 2);
+  EXPECT_NE(ReadText(dir + "/mpc.err").find("--reference"), std::string::npos) << ReadText(dir + "/mpc.err");
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
