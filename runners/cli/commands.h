@@ -17,6 +17,7 @@ void AddRigCommand(CLI::App& app);
 void AddExciteCommand(CLI::App& app);
 void AddSysidCommand(CLI::App& app);
 void AddMpcCommand(CLI::App& app);
+void AddCommandCommand(CLI::App& app);
 void AddRelayCommand(CLI::App& app);
 void AddExperimentCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);

@@ -137,6 +137,7 @@ int main(int argc, char** argv) {
   pneuma::cli::AddExciteCommand(app);
   pneuma::cli::AddSysidCommand(app);
   pneuma::cli::AddMpcCommand(app);
+  pneuma::cli::AddCommandCommand(app);
   pneuma::cli::AddRelayCommand(app);
   pneuma::cli::AddExperimentCommand(app);
   pneuma::cli::AddBenchCommand(app);

@@ -208,4 +208,31 @@ TEST(ReferenceChannelE2E, ReferenceFollowsTheBindRule) {
   std::filesystem::remove_all(dir);
 }
 
+
+// `pneuma command` against a controller with no run yet: every REFERENCE
+// acknowledged with a negative plant time; a bad CSV is refused naming its line.
+TEST(ReferenceChannelE2E, CommandCliStreamsAndReportsAcks) {
+  const std::string dir = TempDir();
+  const std::string reference = "udp://127.0.0.1:" + std::to_string(Port(22));
+  const pid_t mpc = Spawn({kPneuma, "mpc", "--listen", "udp://127.0.0.1:0", "--reference", reference, "--problem",
+                           "chamber-sine", "--rt-priority", "0"},
+                          dir + "/mpc.err");
+  ASSERT_TRUE(Said(mpc, dir + "/mpc.err", "mpc: reference channel on")) << ReadText(dir + "/mpc.err");
+  const pid_t cmd = Spawn({kPneuma, "command", "--to", reference, "--generator", "jump", "--rate", "20", "--duration",
+                           "1", "--summary", dir + "/cmd.json"},
+                          dir + "/cmd.err");
+  EXPECT_EQ(Wait(cmd), 0) << ReadText(dir + "/cmd.err");
+  const auto j = nlohmann::json::parse(ReadText(dir + "/cmd.json"));
+  EXPECT_GT(j["acked"].get<int>(), 5);
+  EXPECT_LT(j["t_plant_last"].get<double>(), 0.0);  // no run: "negative before any run"
+  { std::ofstream(dir + "/bad.csv") << "t,p\n0,2e5\n0.5\n"; }
+  const pid_t bad = Spawn({kPneuma, "command", "--to", reference, "--file", dir + "/bad.csv"}, dir + "/bad.err");
+  EXPECT_EQ(Wait(bad), 2);
+  EXPECT_NE(ReadText(dir + "/bad.err").find("bad.csv:3: expected 2 columns"), std::string::npos)
+      << ReadText(dir + "/bad.err");
+  kill(mpc, SIGTERM);
+  EXPECT_EQ(Wait(mpc), 0);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
