@@ -103,8 +103,13 @@ add_test(NAME docs.readme_tour
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/readme_tour_test.sh $<TARGET_FILE:pneuma> ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.readme_tour PROPERTIES LABELS docs TIMEOUT 600)
 
+# The wire-protocol client (runners/python/pneuma/wire.py, stdlib only): needs the CLI, not the module.
+add_test(NAME python.wire
+         COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_wire.py)
+set_tests_properties(python.wire PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT "PNEUMA_BUILD_DIR=${PROJECT_BINARY_DIR}")
+
 # The Python package (PNEUMA_PYTHON): every binding through pytest, against this build's module and CLI.
-# (tests/python/test_wire.py, the wire-protocol client's, is not part of it.)
+# (tests/python/test_wire.py, the wire-protocol client's, is python.wire above.)
 if(PNEUMA_PYTHON)
   add_test(NAME python.bindings
            COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
