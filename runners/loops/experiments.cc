@@ -162,16 +162,77 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   return out;
 }
 
+// The reference channel end to end (docs/reference-channel.md): the MPC on
+// chamber-sine over UDP with --reference, the simulated rig and `pneuma
+// command --generator jump` as separate processes. The tracking metric is
+// against the streamed target (DesiredPressure follows the stream), so the
+// problem's sine plays no part once the first REFERENCE is in.
+std::string Commanded(const ExperimentOptions& o, const std::string& out) {
+  const double duration = o.duration_s > 0 ? o.duration_s : 10.0;
+  const ProblemConfig cfg = ShippedProblemConfig("chamber-sine");
+  MpcController mpc(cfg, MakeSolver(o.solver), MpcSettings{});
+  const std::string commander_summary = (std::filesystem::path(out).parent_path() / "commanded-commander.json").string();
+  struct Ctx {
+    const ExperimentOptions* o;
+    double duration;
+    int listen_port = 0;
+    std::string commander_summary;
+    std::unique_ptr<ChildProcess> rig, commander;
+  } ctx{&o, duration, 0, commander_summary, nullptr, nullptr};
+  UdpLoopOptions lo;
+  lo.listen = "udp://127.0.0.1:0";
+  lo.reference = "udp://127.0.0.1:0";
+  lo.duration_s = duration;
+  lo.rate_hz = 1.0 / cfg.dt;
+  lo.tick_s = cfg.dt;
+  lo.rt_priority = 20;
+  lo.settle_s = 1.0;  // the first REFERENCE arrives within the first 0.1 s; then the step response settles
+  lo.on_bound = [](int port, void* c) { static_cast<Ctx*>(c)->listen_port = port; };
+  lo.on_reference_bound = [](int port, void* c) {
+    auto& x = *static_cast<Ctx*>(c);
+    const std::string bin = x.o->pneuma_binary;
+    x.rig = std::make_unique<ChildProcess>(std::vector<std::string>{
+        bin, "rig", "--controller", fmt::format("udp://127.0.0.1:{}", x.listen_port), "--n-act", "1", "--mode",
+        "chamber", "--rate", fmt::format("{}", 1.0 / ShippedProblemConfig("chamber-sine").dt), "--duration",
+        fmt::format("{}", x.duration), "--quiet"});
+    x.commander = std::make_unique<ChildProcess>(std::vector<std::string>{
+        bin, "command", "--to", fmt::format("udp://127.0.0.1:{}", port), "--generator", "jump", "--low", "1.5e5",
+        "--high", "5.5e5", "--period", "1", "--rate", "20", "--duration", fmt::format("{}", x.duration),
+        "--summary", x.commander_summary, "--force"});
+  };
+  lo.on_bound_ctx = &ctx;
+  const UdpLoopSummary s = RunUdpController(mpc, lo);
+  if (ctx.rig) ctx.rig->Terminate();
+  if (ctx.commander) ctx.commander->Terminate();
+  nlohmann::json j = s.ToJson();
+  j["experiment"] = "commanded";
+  j["problem"] = cfg.name;
+  j["solver"] = mpc.name();
+  j["mode"] = "closed_loop_udp";
+  j["duration_s"] = duration;
+  j["git_revision"] = GitRevision();
+  j["machine"] = MachineInfo();
+  j["date"] = UtcNow();
+  fmt::print("commanded (jump targets at 20 Hz over the reference channel), {:.0f} s: {} STATEs answered, {} late; "
+             "REFERENCEs accepted {}, refused {}; RMSE to the streamed target {:.2f} kPa, max {:.1f} kPa\n",
+             duration, s.states_answered, s.late_replies, s.references_accepted, s.references_refused,
+             s.rmse_kPa.empty() ? 0.0 : s.rmse_kPa[0], s.max_error_kPa.empty() ? 0.0 : s.max_error_kPa[0]);
+  AppendJsonLine(out, j);
+  return out;
+}
+
 }  // namespace
 
 std::string RunExperiment(const ExperimentOptions& o) {
   std::filesystem::create_directories(o.out_dir);
   const std::string out = (std::filesystem::path(o.out_dir) / (o.name + ".jsonl")).string();
-  if (o.name != "mpc-vs-pidf" && o.name != "robustness" && o.name != "hand")
-    throw std::invalid_argument(fmt::format("unknown experiment '{}'; valid: mpc-vs-pidf, robustness, hand", o.name));
+  if (o.name != "mpc-vs-pidf" && o.name != "robustness" && o.name != "hand" && o.name != "commanded")
+    throw std::invalid_argument(
+        fmt::format("unknown experiment '{}'; valid: mpc-vs-pidf, robustness, hand, commanded", o.name));
   if (std::filesystem::exists(out)) std::filesystem::remove(out);  // an experiment's file is its own last run
   if (o.name == "mpc-vs-pidf") return MpcVsPidf(o, out);
   if (o.name == "robustness") return Robustness(o, out);
+  if (o.name == "commanded") return Commanded(o, out);
   return Hand(o, out);
 }
 

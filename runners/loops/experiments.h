@@ -7,6 +7,9 @@
 //                on locked chambers and on moving, leaking muscles; RMSE growth.
 //   hand         40 muscles on 20 joints at 200 Hz for 60 s over UDP, the rig
 //                as a separate process: deadline misses, latency and lag.
+//   commanded    chamber-sine over UDP with a commander streaming jump targets
+//                (`pneuma command`) on the reference channel: tracking of the
+//                streamed target, REFERENCEs accepted (docs/reference-channel.md).
 #include <string>
 
 namespace pneuma {

@@ -21,4 +21,15 @@ for p in chamber-sine chamber-random chamber-jump hand-2; do
   grep -q "^## Closed loop $p" "$dir/report/report.md"
 done
 ! grep -q "no converged solve" "$dir/report/report.md"
-echo "experiments: 12 closed-loop figures in the report"
+# The reference channel (docs/reference-channel.md): a commander's jump targets tracked over UDP.
+"$pneuma" experiment commanded --duration 2 --out "$dir" >"$dir/table3.txt"
+cat "$dir/table3.txt"
+grep -q "RMSE to the streamed target" "$dir/table3.txt"
+/usr/bin/python3 - "$dir" <<'PY'
+import json, sys
+line = json.loads(open(sys.argv[1] + "/commanded.jsonl").readline())
+cmd = json.load(open(sys.argv[1] + "/commanded-commander.json"))
+assert line["reference"]["accepted"] > 10 and line["reference"]["refused"] == 0, line["reference"]
+assert cmd["acked"] > 10 and cmd["faults"]["4"] == 0, cmd
+PY
+echo "experiments: 12 closed-loop figures in the report; commanded: the streamed targets acknowledged"
