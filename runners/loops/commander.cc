@@ -230,7 +230,9 @@ class Commander {
     const std::int64_t start = WallNs(), end = start + static_cast<std::int64_t>(o_.duration_s * 1e9);
     const std::int64_t period = static_cast<std::int64_t>(1e9 / o_.rate_hz);
     std::int64_t next = start;
-    while (!s_.shutdown && !(o_.stop && o_.stop->load())) {
+    // A FAULT 6 (the controller stopped) is counted, not the end: a
+    // controller restarted on the same port takes the stream up again.
+    while (!(o_.stop && o_.stop->load())) {
       const std::int64_t now = WallNs();
       if (now >= end) break;
       if (now >= next) {

@@ -66,12 +66,13 @@ struct CommanderSummary {
   std::string first_fault;        ///< the first FAULT's reason
   double rtt_ms_p50 = 0, rtt_ms_p99 = 0, rtt_ms_max = 0;  ///< REFERENCE -> its ACK
   double t_plant_first = -1, t_plant_last = -1;           ///< from the ACKs [s]
-  bool shutdown = false;          ///< the controller sent FAULT 6
+  bool shutdown = false;          ///< the controller sent FAULT 6 (streaming went on)
   nlohmann::json ToJson() const;
 };
 
-/// Plays `source` to the controller until the duration ends, stop is set or
-/// the controller shuts down. Throws std::invalid_argument for bad options.
+/// Plays `source` to the controller until the duration ends or stop is set
+/// (a FAULT 6 is counted; a restarted controller picks the stream up).
+/// Throws std::invalid_argument for bad options.
 CommanderSummary RunCommander(const TargetSource& source, const CommanderOptions& options);
 
 }  // namespace pneuma

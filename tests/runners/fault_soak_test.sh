@@ -22,7 +22,10 @@
 #   0.7 T ... T          no faults: tracking must recover
 # then, ~5 s: an authenticated run (--key-file on both ends, PIDF) while an
 # unauthenticated sender is ignored, and a controller restart on the same
-# port that the rig picks up by itself (reconnect).
+# port that the rig picks up by itself (reconnect). A commander (`pneuma
+# command --key-file`) streams targets on the reference channel meanwhile
+# (docs/reference-channel.md): an unauthenticated commander is never
+# answered, and the restarted controller takes the stream up again.
 #
 # Asserted: the controller never crashes (clean exit on SIGTERM); every valid
 # STATE it received answered (relay's view) and <= 2 % later than the tick
@@ -165,9 +168,12 @@ echo "soak: $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}
 # COMMAND, FAULT 6) and a second starts on the same port: the real-time rig
 # reconnects by itself.
 AUTH_PORT=$((BASE + 2))
+REF_PORT=$((BASE + 3))
+SRC=$(cd "$(dirname "$0")/../.." && pwd)
 head -c 32 /dev/urandom | od -An -tx1 | tr -d ' \n' > "$DIR/link.key"
 chmod 600 "$DIR/link.key"
-KEYED=(--listen "udp://127.0.0.1:$AUTH_PORT" --problem "$DIR/hand4.yaml" --controller pidf --key-file "$DIR/link.key")
+KEYED=(--listen "udp://127.0.0.1:$AUTH_PORT" --problem "$DIR/hand4.yaml" --controller pidf --key-file "$DIR/link.key"
+       --reference "udp://127.0.0.1:$REF_PORT")
 "$PNEUMA" mpc "${KEYED[@]}" --summary "$DIR/auth1.json" >/dev/null 2>"$DIR/auth1.err" &
 AUTH1=$!
 PIDS+=("$AUTH1")
@@ -176,7 +182,27 @@ sleep 0.3
   --key-file "$DIR/link.key" --summary "$DIR/auth_rig.json" 2>"$DIR/auth_rig.err" &
 AUTH_RIG=$!
 PIDS+=("$AUTH_RIG")
+"$PNEUMA" command --to "udp://127.0.0.1:$REF_PORT" --n-act 4 --generator step --low 2e5 --high 5e5 --period 0.5 \
+  --rate 20 --duration 4.5 --key-file "$DIR/link.key" --summary "$DIR/commander.json" >/dev/null 2>"$DIR/commander.err" &
+COMMANDER=$!
+PIDS+=("$COMMANDER")
 sleep 0.2
+# A commander without the key (runners/python/pneuma/wire.py): never answered.
+/usr/bin/python3 - "$SRC/runners/python/pneuma/wire.py" "$REF_PORT" "$DIR/unkeyed_commander.json" <<'PY'
+import importlib.util, json, sys
+spec = importlib.util.spec_from_file_location("wire", sys.argv[1])
+wire = importlib.util.module_from_spec(spec); sys.modules["wire"] = wire; spec.loader.exec_module(wire)
+got = {"sent": 0, "answered": 0}
+with wire.Commander(f"udp://127.0.0.1:{sys.argv[2]}", n_act=4, timeout=0.02) as c:
+    for i in range(20):
+        got["sent"] += 1
+        try:
+            c.send_pressure([3e5] * 4)
+            got["answered"] += 1
+        except (TimeoutError, wire.CommanderError):
+            pass
+json.dump(got, open(sys.argv[3], "w"))
+PY
 stranger "$AUTH_PORT" "$DIR/auth_stranger.json"
 kill -TERM "$AUTH1"
 wait "$AUTH1" || { echo "FAIL: the keyed controller exited non-zero"; cat "$DIR/auth1.err"; exit 1; }
@@ -186,6 +212,9 @@ PIDS+=("$AUTH2")
 rc=0
 wait "$AUTH_RIG" || rc=$?
 [[ $rc == 0 ]] || { echo "FAIL: the keyed rig exited $rc"; cat "$DIR/auth_rig.err"; exit 1; }
+rc=0
+wait "$COMMANDER" || rc=$?
+[[ $rc == 0 ]] || { echo "FAIL: the commander exited $rc"; cat "$DIR/commander.err"; exit 1; }
 kill -TERM "$AUTH2"
 wait "$AUTH2" || { echo "FAIL: the restarted keyed controller exited non-zero"; cat "$DIR/auth2.err"; exit 1; }
 echo "soak: authenticated run with a controller restart done, $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s wall"
@@ -353,6 +382,19 @@ check(auth1["hellos"] == 1 and auth1["faults"]["sent"]["6"] == 1, "the keyed run
 check(auth_rig["reconnects"] >= 1 and auth2["hellos"] == 1 and auth2["states_answered"] > 100,
       "the rig reconnected by itself to the restarted controller")
 check(auth_rig["unauthenticated"] == 0, "every controller datagram authentic")
+# The commander on the reference channel, through the controller restart.
+commander = json.load(open(f"{d}/commander.json"))
+unkeyed = json.load(open(f"{d}/unkeyed_commander.json"))
+ref1, ref2 = auth1["reference"], auth2["reference"]
+print(f"commander: sent {commander['sent']}, acknowledged {commander['acked']}, FAULT 6 {commander['faults']['6']}; "
+      f"controllers accepted {ref1['accepted']} + {ref2['accepted']}, unauthenticated {ref1['unauthenticated']} + "
+      f"{ref2['unauthenticated']}; unkeyed commander answered {unkeyed['answered']} of {unkeyed['sent']}")
+check(commander["acked"] >= 20 and commander["faults"]["4"] == 0 and commander["faults"]["5"] == 0,
+      "the keyed commander's REFERENCEs acknowledged, none refused")
+check(ref1["accepted"] > 0 and ref2["accepted"] > 0 and commander["faults"]["6"] >= 1,
+      "the restarted controller took the stream up again (FAULT 6 from the first)")
+check(unkeyed["answered"] == 0 and ref1["unauthenticated"] + ref2["unauthenticated"] >= unkeyed["sent"],
+      "an unauthenticated commander is dropped, counted and never answered")
 if failures:
     print(f"soak: {len(failures)} assertion(s) failed")
     sys.exit(1)
