@@ -126,10 +126,10 @@ ReferenceAction ReferenceChannel::Handle(const std::uint8_t* data, std::size_t s
     Refuse(ReferenceVerdict::kInvalid, kFaultProtocolError, h, text, &action);
     return action;
   }
-  // The holder's retransmission or a stale datagram: the last ACK, no change.
+  // The holder's retransmission or a stale datagram: the last ACK and no
+  // change at all, not even to the lease (a replay cannot keep it alive).
   if (has_holder_ && from == holder_ && has_seq_ && !SeqNewer(h.seq, last_seq_)) {
     ++counters_.repeated;
-    lease_from_ns_ = now_ns;
     action.verdict = ReferenceVerdict::kRepeated;
     action.send_ack = true;
     action.ack = last_ack_;

@@ -83,7 +83,7 @@ class ReferenceChannel {
   const ReferenceMessage& accepted() const { return accepted_; }
   bool has_commander() const { return has_holder_; }
   PeerAddress commander() const { return holder_; }
-  /// The holder's lease at now_ns (its last valid REFERENCE < lease_ns ago).
+  /// The holder's lease at now_ns (its last accepted REFERENCE < lease_ns ago).
   bool commander_live(std::int64_t now_ns) const;
   const ReferenceCounters& counters() const { return counters_; }
   const ReferenceChannelSettings& settings() const { return settings_; }

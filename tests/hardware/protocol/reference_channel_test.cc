@@ -235,6 +235,14 @@ TEST_F(ReferenceChannelTest, StaleSeqResendsTheLastAckAndChangesNothing) {
   EXPECT_EQ(channel().counters().repeated, 3u);
 }
 
+TEST_F(ReferenceChannelTest, AStaleReferenceDoesNotRenewTheLease) {
+  auto a = Pressure(5);
+  ASSERT_EQ(Send(*a, 0).verdict, ReferenceVerdict::kAccepted);
+  EXPECT_EQ(Send(*a, kSecond - 10).verdict, ReferenceVerdict::kRepeated);
+  auto b = Pressure(1, 2, 1, 6e5);
+  EXPECT_EQ(Send(*b, kSecond + 1, kOther).verdict, ReferenceVerdict::kAccepted);
+}
+
 TEST_F(ReferenceChannelTest, SeqWrapsAround) {
   auto last = Pressure(0xFFFFFFFFu);
   ASSERT_EQ(Send(*last).verdict, ReferenceVerdict::kAccepted);
