@@ -72,8 +72,12 @@ TEST(FuzzCorpus, WireSeedsAreValidDatagrams) {
     const auto bytes = ReadBytes(f);
     const bool auth = name.find("_auth.") != std::string::npos;
     Header h;
-    EXPECT_EQ(DecodeHeader(bytes.data(), bytes.size(), &h, auth ? &key : nullptr), DecodeResult::kOk);
-    if (auth) EXPECT_EQ(DecodeHeader(bytes.data(), bytes.size(), &h), DecodeResult::kBadPayloadLength);
+    // reference_*: the reference endpoint's types (docs/reference-channel.md).
+    const auto decode = name.rfind("reference", 0) == 0 ? DecodeReferenceHeader : DecodeHeader;
+    EXPECT_EQ(decode(bytes.data(), bytes.size(), &h, auth ? &key : nullptr), DecodeResult::kOk);
+    if (auth) {
+      EXPECT_EQ(decode(bytes.data(), bytes.size(), &h, nullptr), DecodeResult::kBadPayloadLength);
+    }
     ++seeds;
     authenticated += auth;
   }

@@ -2,16 +2,19 @@
 // their CRC resealed (so mutations get past the checksum to the deeper
 // checks), without a key and with the fuzz key (bytes 0..31; the seeds
 // named *_auth.bin carry its tag), then the controller's session on a
-// short scripted exchange, unkeyed and keyed.
+// short scripted exchange, unkeyed and keyed, and the reference channel
+// (REFERENCE, REFERENCE_ACK: docs/reference-channel.md) the same way.
 // Invariants: at most one typed decoder accepts a datagram and only if the
 // header decoder does; an accepted datagram re-encodes to the same bytes;
 // every reply the session asks for encodes.
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <memory>
 #include <vector>
 
 #include "pneuma/hardware/protocol/protocol_session.h"
+#include "pneuma/hardware/protocol/reference_channel.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
 #include "tests/fuzz/fuzz_targets.h"
 
@@ -57,6 +60,49 @@ void DecodeAll(const std::uint8_t* data, std::size_t size, const AuthKey* key) {
   if (rf == DecodeResult::kOk) {
     ExpectReencodes(f, EncodeFault, data, size, key);
     FuzzCheck(f.Reason().size() <= kMaxReasonLength, "a FAULT reason within its cap");
+  }
+}
+
+// The reference endpoint's decoders: REFERENCE and its ACK accept only
+// where the driver link's header decoder refuses, and re-encode exactly.
+void DecodeReferenceTypes(const std::uint8_t* data, std::size_t size, const AuthKey* key) {
+  static ReferenceMessage ref;  // 65 kB: not on the stack
+  ReferenceAckMessage ack;
+  Header h, link;
+  const DecodeResult rh = DecodeReferenceHeader(data, size, &h, key);
+  const DecodeResult rr = DecodeReference(data, size, &ref, key);
+  const DecodeResult ra = DecodeReferenceAck(data, size, &ack, key);
+  FuzzCheck(!(rr == DecodeResult::kOk && ra == DecodeResult::kOk), "at most one reference decoder accepts");
+  if (rr != DecodeResult::kOk && ra != DecodeResult::kOk) return;
+  FuzzCheck(rh == DecodeResult::kOk, "a reference accept implies a reference header accept");
+  FuzzCheck(DecodeHeader(data, size, &link, key) == DecodeResult::kBadType, "types 5 and 6 stay off the driver link");
+  static std::vector<std::uint8_t> out(kMaxReferenceWireSize);
+  const std::size_t n = rr == DecodeResult::kOk ? EncodeReference(ref, out.data(), out.size(), key)
+                                                : EncodeReferenceAck(ack, out.data(), out.size(), key);
+  FuzzCheck(n == size && std::equal(data, data + size, out.begin()), "an accepted REFERENCE / ACK re-encodes");
+}
+
+// The commander's channel: the datagram from one commander, twice, then
+// from another; every reply encodes, nothing unauthenticated is answered.
+void RunReferenceChannel(const std::vector<std::uint8_t>& sealed, const AuthKey* key) {
+  int n_act = 1;
+  if (sealed.size() >= 14) n_act = 1 + (sealed[12] | (sealed[13] << 8)) % kMaxActuators;
+  ReferenceChannelSettings settings;
+  settings.n_act = n_act;
+  settings.key = key;
+  auto channel = std::make_unique<ReferenceChannel>(settings);  // 130 kB: not on the stack
+  const PeerAddress a{kLoopbackIp, 47101}, b{kLoopbackIp, 47102};
+  std::array<std::uint8_t, kMaxWireDatagramSize> out{};
+  std::int64_t now = 0;
+  for (const PeerAddress& from : {a, a, b}) {
+    const ReferenceAction r = channel->Handle(sealed.data(), sealed.size(), from, now += 1000, {true, 1.0});
+    if (r.send_ack) FuzzCheck(EncodeReferenceAck(r.ack, out.data(), out.size(), key) > 0, "the ACK encodes");
+    if (r.send_fault) FuzzCheck(EncodeFault(r.fault, out.data(), out.size(), key) > 0, "the FAULT encodes");
+    if (r.verdict == ReferenceVerdict::kAccepted)
+      FuzzCheck(channel->accepted().t_start >= 0.0 && channel->accepted().n_points >= 1,
+                "an accepted REFERENCE is valid");
+    if (key && r.decode == DecodeResult::kUnauthenticated)
+      FuzzCheck(!r.send_ack && !r.send_fault, "an unauthenticated REFERENCE is never answered");
   }
 }
 
@@ -116,8 +162,12 @@ int FuzzWire(const std::uint8_t* data, std::size_t size) {
   if (tagged.size() >= kHeaderSize + kAuthTagSize)
     SealDatagram(tagged.data(), tagged.size() - kAuthTagSize, tagged.size(), &FuzzKey());
   DecodeAll(tagged.data(), tagged.size(), &FuzzKey());
+  for (const std::vector<std::uint8_t>* b : {&raw, &sealed}) DecodeReferenceTypes(b->data(), b->size(), nullptr);
+  DecodeReferenceTypes(tagged.data(), tagged.size(), &FuzzKey());
   RunSession(raw, sealed, nullptr);
   RunSession(raw, tagged, &FuzzKey());
+  RunReferenceChannel(sealed, nullptr);
+  RunReferenceChannel(tagged, &FuzzKey());
   return 0;
 }
 

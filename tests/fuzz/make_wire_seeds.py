@@ -39,6 +39,16 @@ def fault(code, reason):
     return datagram(4, 7, 1, 0, 5000000, struct.pack("<IH", code, len(r)) + r)
 
 
+def reference(seq, n_act, mode, t_start, dt, values):
+    n_points = len(values) // n_act
+    return datagram(5, seq, n_act, 0, 1000000 * seq,
+                    struct.pack("<HHdd", mode, n_points, t_start, dt) + struct.pack(f"<{len(values)}d", *values))
+
+
+def reference_ack(seq, n_act, t_plant, t_start):
+    return datagram(6, seq, n_act, 0, 1000000 * seq, struct.pack("<dd", t_plant, t_start))
+
+
 FUZZ_KEY = bytes(range(32))  # tests/fuzz/fuzz_wire.cc FuzzKey()
 
 
@@ -66,6 +76,11 @@ seeds = {
     "hello_4act_auth": authenticated(hello(4, 200.0)),
     "fault_busy_auth": authenticated(fault(5, "busy: another driver's run is live")),
     "fault_shutdown": fault(6, "shutdown: the controller's duration ended"),
+    "reference_1act_now": reference(1, 1, 1, -1.0, 0.01, [4.5e5]),
+    "reference_2act_ramp": reference(2, 2, 1, 1.5, 0.1, [2e5, 3e5, 2.5e5, 3.5e5, 3e5, 4e5]),
+    "reference_2act_torque": reference(3, 2, 2, -1.0, 0.01, [0.5, 3e5, -0.5, 3e5]),
+    "reference_ack": reference_ack(3, 2, 1.25, 1.25),
+    "reference_1act_auth": authenticated(reference(4, 1, 1, 0.0, 0.02, [2e5, 3e5])),
 }
 os.makedirs(OUT, exist_ok=True)
 for name, data in seeds.items():
