@@ -90,7 +90,7 @@ def controller(cli, tmp_path):
         port = _free_port()
         err = open(tmp_path / f"mpc{len(procs)}.err", "w+")
         p = subprocess.Popen([cli, "mpc", "--listen", "udp://127.0.0.1:0", "--reference", f"udp://127.0.0.1:{port}",
-                              "--problem", "chamber-sine", "--rt-priority", "0", *extra],
+                              "--rt-priority", "0", *(extra or ("--problem", "chamber-sine"))],
                              stdout=subprocess.DEVNULL, stderr=err)
         procs.append((p, err))
         for _ in range(6000):
@@ -140,9 +140,21 @@ def test_commander_with_a_key(controller, tmp_path):
     key_file = tmp_path / "link.key"
     key_file.write_text(KEY.hex() + "\n")
     os.chmod(key_file, 0o600)
-    url = controller("--key-file", str(key_file))
+    url = controller("--problem", "chamber-sine", "--key-file", str(key_file))
     with wire.Commander(url, n_act=1, key_file=str(key_file)) as c:
         assert c.send_pressure([3e5]).header.seq == 1
     with wire.Commander(url, n_act=1, timeout=0.5) as plain:  # no tag: dropped, never answered
         with pytest.raises(TimeoutError):
             plain.send_pressure([3e5])
+
+
+def test_torque_mode_on_two_muscles(controller, tmp_path):
+    # Two chambers tracking pressures (hand-40 cut to 2): one joint's (tau, p_cc).
+    problem = tmp_path / "hand2.yaml"
+    problem.write_text("problem: hand-40\nhand: {n_act: 2, seed: 4}\n")
+    url = controller("--problem", str(problem))
+    with wire.Commander(url, n_act=2) as c:
+        ack = c.send_torque([0.2, 3e5, -0.2, 3e5], dt=0.5)
+        assert ack.header.seq == 1
+        with pytest.raises(wire.CommanderError, match="torque 150 N m"):
+            c.send_torque([150.0, 3e5])
