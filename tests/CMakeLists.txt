@@ -73,6 +73,9 @@ set_tests_properties(runners.output_guard PROPERTIES LABELS runners TIMEOUT 600)
 # scenarios and the property test over every file-writing command.
 add_library(pneuma_fault_write MODULE ${CMAKE_CURRENT_SOURCE_DIR}/support/fault_write.cc)
 target_link_libraries(pneuma_fault_write PRIVATE ${CMAKE_DL_LIBS})
+# Never instrumented: it is preloaded into the commands' children too (report's
+# python), which must not run a sanitizer runtime (tests/runners/fault_property_test.sh).
+set_target_properties(pneuma_fault_write PROPERTIES COMPILE_OPTIONS "" LINK_OPTIONS "")
 add_test(NAME runners.reliability COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/reliability_test.sh
          $<TARGET_FILE:pneuma> $<TARGET_FILE:pneuma_fault_write>)
 set_tests_properties(runners.reliability PROPERTIES LABELS "runners;reliability" TIMEOUT 600)

@@ -9,9 +9,16 @@
 set -euo pipefail
 pneuma=$(realpath "$1")
 shim=$(realpath "$2")
-# A sanitizer build's runtime must come first in LD_PRELOAD, before the shim.
+# A sanitizer build: ASan accepts the shim ahead of its runtime when told not
+# to check the link order; so the runtime is not preloaded, and the commands'
+# uninstrumented children (report's /usr/bin/python3) get the shim alone, not
+# an ASan runtime whose leak check would report the interpreter's own
+# allocations. TSan has no such switch: its runtime comes first.
 san_rt=$(ldd "$1" 2>/dev/null | awk '/lib(asan|tsan)\.so/ { print $3; exit }')
-[ -z "$san_rt" ] || shim="$san_rt $shim"
+case "$san_rt" in
+  *asan*) export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0" ;;
+  *tsan*) shim="$san_rt $shim" ;;
+esac
 seed=${PNEUMA_FAULT_SEED:-16}
 trials=${PNEUMA_FAULT_TRIALS:-4}
 dir=$(mktemp -d)
