@@ -95,7 +95,8 @@ asan_test() {
 # the reply path, its triple buffers, the planner-fault player), the policy it
 # hands over, the block pool (threads=2, DDP and Ipopt), compare's entry
 # workers (--jobs 2), the rig/driver threads of the hardware, relay and
-# excitation tests, and the in-process UDP controller loop. Only the three
+# excitation tests, the in-process UDP controller loop, the mpc log's writer
+# (TickLog) and the reference stream's hand-over (ReferenceStreamThreads). Only the three
 # test binaries that hold them are built (no CLI: none of these spawns it).
 # Not here: MpcUdp.* (`pneuma mpc` + `pneuma rig` as processes at 200 Hz real
 # time): under TSan's 5-15x slowdown its deadline counts measure the
@@ -104,7 +105,7 @@ asan_test() {
 # itself runs in the ASan stage.
 tsan_targets=(test_runners_control test_runners_loops test_runners_studies test_solvers
               test_hardware_protocol test_hardware_sim test_hardware_rig test_hardware_relay)
-tsan_regex='^(MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
+tsan_regex='^(TickLog|ReferenceStreamThreads|MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
 tsan_build() {
   cmake -S . -B build-tsan "${common[@]}" -DPNEUMA_TSAN=ON >/dev/null || return 1
   cmake --build build-tsan -j"$jobs" --target "${tsan_targets[@]}"
