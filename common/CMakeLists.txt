@@ -3,7 +3,7 @@
 # library and on no YAML: pneuma_protocol links it.
 file(GLOB common_headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
 pneuma_library(pneuma_common EXPORT_NAME common
-  SOURCES output_guard.cc output_file.cc input_file.cc file_lock.cc child_process.cc realtime_priority.cc signals.cc
+  SOURCES output_guard.cc output_file.cc staged_folder.cc input_file.cc file_lock.cc child_process.cc realtime_priority.cc signals.cc
   PRIVATE_HEADERS yaml_reader.h cli_numbers.h)
 target_link_libraries(pneuma_common PRIVATE fmt::fmt)
 

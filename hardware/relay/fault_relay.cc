@@ -10,13 +10,13 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
-#include <fstream>
 #include <limits>
 #include <memory>
 #include <random>
 #include <stdexcept>
 #include <vector>
 
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/signals.h"
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/hardware/protocol/udp.h"
@@ -691,10 +691,10 @@ int RunRelay(const RelayOptions& options, RelaySummary* summary) {
                  (unsigned long long)s.commands_out_of_bounds);
   }
   if (!options.summary_path.empty()) {
-    std::ofstream out(options.summary_path);
-    out << json << "\n";
-    if (!out) {
-      std::fprintf(stderr, "pneuma relay: error: cannot write the summary to '%s'\n", options.summary_path.c_str());
+    try {  // whole or nothing, never replacing a file created meanwhile (common/output_file.h)
+      WriteFileAtomic(options.summary_path, json + "\n", options.force);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "pneuma relay: error: %s\n", e.what());
       return kRelayExitRuntimeError;
     }
   }

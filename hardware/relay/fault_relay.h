@@ -55,6 +55,7 @@ struct RelayOptions {
   double u_min = -2.0, u_max = 2.0;  ///< the controller's command bounds [V]
   double u_safe = -1.0;              ///< the controller's safe value [V]
   std::string summary_path;      ///< the summary as JSON here (empty: none)
+  bool force = false;            ///< the summary may replace a regular file
   std::string key_file;          ///< the link's key (hardware/key_file.h): checks and re-seals with it
   bool quiet = false;
   bool install_signal_handlers = true;

@@ -3,9 +3,9 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/cli_numbers.h"
 #include "pneuma/runners/bench/bench_suite.h"
 #include "pneuma/runners/cli/commands.h"
@@ -40,14 +40,12 @@ int RunBenchCommand(const BenchCliOptions& o) {
   const nlohmann::json r = bench::RunBench(o.filter, opts);
   const std::string table = bench::BenchTable(r);
   std::cout << table;
-  auto write = [](const std::string& path, const std::string& text) {
-    std::ofstream f(path);
-    if (!(f << text)) throw std::runtime_error(fmt::format("{}: cannot write", path));
-  };
-  if (!o.json.empty()) write(o.json, r.dump(2) + "\n");
-  if (!o.markdown.empty()) write(o.markdown, "# Benchmark results\n\nCommand: `pneuma bench" +
+  // Whole or nothing, checked through fsync (common/output_file.h).
+  if (!o.json.empty()) WriteFileAtomic(o.json, r.dump(2) + "\n", o.force);
+  if (!o.markdown.empty()) WriteFileAtomic(o.markdown, "# Benchmark results\n\nCommand: `pneuma bench" +
                                                  (o.filter.empty() ? std::string() : " --filter '" + o.filter + "'") +
-                                                 "`\n\n" + table);
+                                                 "`\n\n" + table,
+                                           o.force);
   return 0;
 }
 

@@ -73,6 +73,7 @@ void AddRelayCommand(CLI::App& app) {
   cmd->add_flag("--force", *force, "Replace an existing --summary file");
   cmd->callback([o, force] {
     GuardOutputFile(o->summary_path, *force);
+    o->force = *force;
     const int code = RunRelay(*o);
     if (code != kRelayExitOk) throw ExitWith{code};  // RunRelay already printed why
   });

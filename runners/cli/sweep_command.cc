@@ -73,7 +73,7 @@ void RunSweepCommand(const SweepOptions& o) {
   if (!o.latency.empty()) spec.latency = o.latency;
   if (!o.emit_slurm.empty()) {
     GuardOutputDir(o.emit_slurm, SlurmFileNames(), o.force);
-    fmt::print("slurm: submit with {}\n", EmitSlurm(spec, o.study, o.emit_slurm, o.shards, SelfPath()));
+    fmt::print("slurm: submit with {}\n", EmitSlurm(spec, o.study, o.emit_slurm, o.shards, SelfPath(), o.force));
     return;
   }
   RunOptions run;

@@ -67,7 +67,7 @@ void AddSysidCommand(CLI::App& app) {
     // Refused before the (long) fit, not after it.
     CheckWritable(o->run.out, "--out");  // its folder is created; an unwritable path is refused now
     GuardOutputFile(o->run.out, o->force);
-    GuardOutputDir(o->run.report_dir, {"fit.json", "index.html", "report.md"}, o->force);
+    GuardOutputDir(o->run.report_dir, sysid::SysidReportFileNames(), o->force);
     o->run.force = o->force;
     o->run.model = sysid::ParseSysidModel(o->model);
     if (o->input_delay == "auto") {

@@ -1,3 +1,4 @@
+#include "pneuma/common/output_file.h"
 #include "pneuma/runners/studies/expected_cost.h"
 #include "pneuma/runners/studies/sweep.h"
 
@@ -7,7 +8,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 #include "pneuma/common/yaml_reader.h"
@@ -267,7 +268,7 @@ std::string JobName(const std::string& study) {
 }  // namespace
 
 std::string EmitSlurm(const SweepSpec& spec, const std::string& study_path, const std::string& dir, int shards,
-                      const std::string& pneuma_binary) {
+                      const std::string& pneuma_binary, bool force) {
   if (shards < 1) throw std::invalid_argument("--shards: expected >= 1");
   if (std::filesystem::absolute(dir).string().find_first_of(" \t\n'\"") != std::string::npos)
     throw std::invalid_argument(fmt::format(
@@ -279,43 +280,39 @@ std::string EmitSlurm(const SweepSpec& spec, const std::string& study_path, cons
   const std::string bin = ShellQuote(pneuma_binary);
   // Every path is absolute and the jobs start in DIR (--chdir), so the
   // scripts run from any submit directory and on any node sharing DIR.
-  {
-    std::ofstream f(abs_dir + "/sweep_array.sbatch");
-    f << "#!/bin/bash\n"
-      << "#SBATCH --job-name=" << JobName(spec.study.name) << "\n"
-      << "#SBATCH --array=0-" << shards - 1 << "\n"
-      << "#SBATCH --ntasks=1\n"
-      << "#SBATCH --chdir=" << abs_dir << "\n"
-      << "#SBATCH --output=" << abs_dir << "/shard_%a.log\n"
-      << "# One shard of the sweep per array task; rerunning resumes.\n"
-      << "exec " << bin << " sweep " << ShellQuote(study) << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards
-      << " --out " << abs_dir << "/shard_${SLURM_ARRAY_TASK_ID}.jsonl --quiet\n";
-  }
-  {
-    std::ofstream f(abs_dir + "/merge.sbatch");
-    f << "#!/bin/bash\n"
-      << "#SBATCH --job-name=" << JobName(spec.study.name) << "-merge\n"
-      << "#SBATCH --ntasks=1\n"
-      << "#SBATCH --chdir=" << abs_dir << "\n"
-      << "#SBATCH --output=" << abs_dir << "/merge.log\n"
-      << "exec " << bin << " merge " << abs_dir << "/merged.jsonl";
-    for (int i = 0; i < shards; ++i) f << " " << abs_dir << "/shard_" << i << ".jsonl";
-    f << " --force\n";
-  }
+  // Each script is written whole or not at all (common/output_file.h).
+  std::ostringstream array, merge, submit_text;
+  array << "#!/bin/bash\n"
+        << "#SBATCH --job-name=" << JobName(spec.study.name) << "\n"
+        << "#SBATCH --array=0-" << shards - 1 << "\n"
+        << "#SBATCH --ntasks=1\n"
+        << "#SBATCH --chdir=" << abs_dir << "\n"
+        << "#SBATCH --output=" << abs_dir << "/shard_%a.log\n"
+        << "# One shard of the sweep per array task; rerunning resumes.\n"
+        << "exec " << bin << " sweep " << ShellQuote(study) << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards
+        << " --out " << abs_dir << "/shard_${SLURM_ARRAY_TASK_ID}.jsonl --quiet\n";
+  merge << "#!/bin/bash\n"
+        << "#SBATCH --job-name=" << JobName(spec.study.name) << "-merge\n"
+        << "#SBATCH --ntasks=1\n"
+        << "#SBATCH --chdir=" << abs_dir << "\n"
+        << "#SBATCH --output=" << abs_dir << "/merge.log\n"
+        << "exec " << bin << " merge " << abs_dir << "/merged.jsonl";
+  for (int i = 0; i < shards; ++i) merge << " " << abs_dir << "/shard_" << i << ".jsonl";
+  merge << " --force\n";
+  submit_text << "#!/bin/bash\n"
+              << "# Submits the shard array, then the merge once every shard succeeded; a failed\n"
+              << "# shard cancels the merge. Arguments go to both sbatch calls (e.g. --partition=P).\n"
+              << "set -euo pipefail\n"
+              << "array=$(sbatch --parsable \"$@\" " << abs_dir << "/sweep_array.sbatch)\n"
+              << "array=${array%%;*}\n"
+              << "merge=$(sbatch --parsable \"$@\" --dependency=afterok:${array} --kill-on-invalid-dep=yes " << abs_dir
+              << "/merge.sbatch)\n"
+              << "echo \"submitted: array job ${array} (" << shards << " shards), merge job ${merge%%;*}; results in "
+              << abs_dir << "/merged.jsonl\"\n";
   const std::string submit = abs_dir + "/submit.sh";
-  {
-    std::ofstream f(submit);
-    f << "#!/bin/bash\n"
-      << "# Submits the shard array, then the merge once every shard succeeded; a failed\n"
-      << "# shard cancels the merge. Arguments go to both sbatch calls (e.g. --partition=P).\n"
-      << "set -euo pipefail\n"
-      << "array=$(sbatch --parsable \"$@\" " << abs_dir << "/sweep_array.sbatch)\n"
-      << "array=${array%%;*}\n"
-      << "merge=$(sbatch --parsable \"$@\" --dependency=afterok:${array} --kill-on-invalid-dep=yes " << abs_dir
-      << "/merge.sbatch)\n"
-      << "echo \"submitted: array job ${array} (" << shards << " shards), merge job ${merge%%;*}; results in "
-      << abs_dir << "/merged.jsonl\"\n";
-  }
+  WriteFileAtomic(abs_dir + "/sweep_array.sbatch", array.str(), force);
+  WriteFileAtomic(abs_dir + "/merge.sbatch", merge.str(), force);
+  WriteFileAtomic(submit, submit_text.str(), force);
   std::filesystem::permissions(submit, std::filesystem::perms::owner_all | std::filesystem::perms::group_read |
                                            std::filesystem::perms::group_exec | std::filesystem::perms::others_read |
                                            std::filesystem::perms::others_exec);

@@ -47,8 +47,9 @@ RunSummary RunSweep(const SweepSpec& spec, const std::vector<SweepEntry>& entrie
 
 /// Writes DIR/sweep_array.sbatch (--array=0-(N-1), one shard each),
 /// DIR/merge.sbatch and DIR/submit.sh (the merge depends on the array with
-/// --dependency=afterok). Returns the path of submit.sh.
+/// --dependency=afterok), each whole or not at all; force: they may replace
+/// regular files. Returns the path of submit.sh.
 std::string EmitSlurm(const SweepSpec& spec, const std::string& study_path, const std::string& dir, int shards,
-                      const std::string& pneuma_binary);
+                      const std::string& pneuma_binary, bool force);
 
 }  // namespace pneuma

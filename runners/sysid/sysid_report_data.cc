@@ -83,6 +83,11 @@ std::string Write(const std::string& dir, const std::string& name, const std::st
 
 }  // namespace
 
+const std::vector<std::string>& SysidReportFileNames() {
+  static const std::vector<std::string> names = {"fit.json", "index.html", "report.md"};
+  return names;
+}
+
 void WriteSysidReportData(const SysidOutcome& out, const SysidOptions& o, const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);

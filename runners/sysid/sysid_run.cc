@@ -1,3 +1,4 @@
+#include "pneuma/common/staged_folder.h"
 #include "pneuma/runners/sysid/sysid_run.h"
 
 #include <fmt/format.h>
@@ -293,8 +294,12 @@ std::string ThinPlateParamsText(const SysidOutcome& out, const CommonComments& c
 void WriteOutputs(const SysidOptions& o, SysidOutcome& out) {
   if (!o.out.empty()) WriteTextFile(o.out, out.params_text, o.force);
   if (!o.report_dir.empty()) {
-    WriteSysidReportData(out, o, o.report_dir);
-    if (o.run_report_script) out.report_index = RunSysidReportScript(o.report_dir);
+    // The data and the figures appear in --report together or not at all.
+    StagedFolder staged(o.report_dir, SysidReportFileNames(), o.force);
+    WriteSysidReportData(out, o, staged.path());
+    if (o.run_report_script) RunSysidReportScript(staged.path());
+    staged.Commit();
+    if (o.run_report_script) out.report_index = (std::filesystem::path(staged.dir()) / "index.html").string();
   }
 }
 

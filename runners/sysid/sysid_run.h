@@ -100,5 +100,7 @@ void WriteSysidReportData(const SysidOutcome& outcome, const SysidOptions& optio
 /// Runs /usr/bin/python3 reports/sysid_report.py DIR; returns DIR/index.html.
 /// Throws std::runtime_error when the script is missing or fails.
 std::string RunSysidReportScript(const std::string& dir);
+/// The files of a sysid report that --force guards (fit.json, index.html, report.md).
+const std::vector<std::string>& SysidReportFileNames();
 
 }  // namespace pneuma::sysid

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "pneuma/common/input_file.h"
+#include "pneuma/common/staged_folder.h"
 
 namespace pneuma {
 namespace {
@@ -205,6 +206,58 @@ TEST(InputFile, RefusesDevicesAndFifosAndCapsTheSize) {
   EXPECT_THROW(ReadInputFile(big, 1000, "log"), InputFileError);
   EXPECT_EQ(ReadInputFile(big, 2000, "log").size(), 2000u);
   EXPECT_FALSE(ReadInputFileIfExists(d.File("none"), 10, "log").has_value());
+}
+
+}  // namespace
+}  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+TEST(StagedFolder, ANewFolderAppearsWholeAtCommit) {
+  TempDir d;
+  const std::string dir = d.File("report");
+  {
+    StagedFolder s(dir, {"index.html"}, false);
+    std::ofstream(s.path() + "/index.html") << "page";
+    std::ofstream(s.path() + "/fig.png") << "png";
+    EXPECT_FALSE(fs::exists(dir));
+    s.Commit();
+  }
+  EXPECT_EQ(Slurp(dir + "/index.html"), "page");
+  EXPECT_EQ(Slurp(dir + "/fig.png"), "png");
+  EXPECT_EQ(EntriesIn(d.path), 1);  // no staging folder left beside it
+  EXPECT_EQ(EntriesIn(dir), 2);
+}
+
+TEST(StagedFolder, UncommittedLeavesTheFolderAsItWas) {
+  TempDir d;
+  const std::string dir = d.File("report");
+  { StagedFolder s(dir, {"index.html"}, false); std::ofstream(s.path() + "/index.html") << "half"; }
+  EXPECT_EQ(EntriesIn(d.path), 0);
+  fs::create_directory(dir);
+  std::ofstream(dir + "/index.html") << "old";
+  { StagedFolder s(dir, {"index.html"}, true); std::ofstream(s.path() + "/index.html") << "half"; }
+  EXPECT_EQ(Slurp(dir + "/index.html"), "old");
+  EXPECT_EQ(EntriesIn(dir), 1);  // the staging folder inside it is gone
+}
+
+TEST(StagedFolder, AGuardedFileIsReplacedOnlyWithForce) {
+  TempDir d;
+  const std::string dir = d.File("report");
+  fs::create_directory(dir);
+  std::ofstream(dir + "/index.html") << "old";
+  {
+    StagedFolder s(dir, {"index.html"}, false);
+    std::ofstream(s.path() + "/index.html") << "new";
+    EXPECT_THROW(s.Commit(), std::runtime_error);
+  }
+  EXPECT_EQ(Slurp(dir + "/index.html"), "old");
+  StagedFolder s(dir, {"index.html"}, true);
+  std::ofstream(s.path() + "/index.html") << "new";
+  s.Commit();
+  EXPECT_EQ(Slurp(dir + "/index.html"), "new");
+  EXPECT_EQ(EntriesIn(dir), 1);
 }
 
 }  // namespace
