@@ -243,7 +243,7 @@ std::string ParametricParamsText(const SysidOutcome& out, const CommonComments& 
   for (const FitLog& f : out.logs) vols.push_back(Mean(f.log.v));
   const double v_cm3 = Mean(vols) * 1e6;
   std::vector<std::string> comments;
-  comments.push_back("Parametric pressure model constants (pneumatics.md section 5), fitted by");
+  comments.push_back("Parametric pressure model constants (docs/physics.md, parametric section), fitted by");
   comments.push_back(fmt::format("`pneuma sysid --model parametric` from {}.", common.sources));
   comments.push_back(fmt::format("Load: model: {{kind: parametric, params_file: THIS_FILE, volume_cm3: {:.4g}}}", v_cm3));
   comments.push_back(fmt::format("(mean logged volume {:.4g} cm^3; volumes enter the model in cm^3).", v_cm3));
@@ -268,7 +268,7 @@ std::string ThinPlateParamsText(const SysidOutcome& out, const CommonComments& c
   const double pc = Mean(all_pc), pr = Mean(all_pr);
   const double vol_cm3 = (t.logged_volume + t.dead_volume) * 1e6;
   std::vector<std::string> comments;
-  comments.push_back("Thin-plate valve model (pneumatics.md sections 2-4), fitted by `pneuma sysid --model thinplate`");
+  comments.push_back("Thin-plate valve model (docs/physics.md, thin-plate sections), fitted by `pneuma sysid --model thinplate`");
   comments.push_back(fmt::format("from {}.", common.sources));
   comments.push_back("A problem file (based on chamber-thinplate): plan with it directly, or copy its model: block.");
   comments.push_back(fmt::format("volume_cm3 = logged volume {:.6g} cm^3 + dead volume {:.6g} cm^3 ({}).",

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Property (issue 16): the file-writing commands (solve, compare, merge,
-# report, mpc, rig), run against a write that
+# report, mpc, rig, excite, sysid), run against a write that
 # fails (ENOSPC) after a seeded random number of bytes, either leaves its full
 # output or none of it (appending outputs: only whole lines), exits non-zero
 # when it failed, and a rerun without the fault succeeds.
@@ -8,17 +8,7 @@
 # per command (default 4).
 set -euo pipefail
 pneuma=$(realpath "$1")
-shim=$(realpath "$2")
-# A sanitizer build: ASan accepts the shim ahead of its runtime when told not
-# to check the link order; so the runtime is not preloaded, and the commands'
-# uninstrumented children (report's /usr/bin/python3) get the shim alone, not
-# an ASan runtime whose leak check would report the interpreter's own
-# allocations. TSan has no such switch: its runtime comes first.
-san_rt=$(ldd "$1" 2>/dev/null | awk '/lib(asan|tsan)\.so/ { print $3; exit }')
-case "$san_rt" in
-  *asan*) export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0" ;;
-  *tsan*) shim="$san_rt $shim" ;;
-esac
+source "$(dirname "$0")/../support/fault_shim_env.sh" "$1" "$2"  # sets $shim
 seed=${PNEUMA_FAULT_SEED:-16}
 trials=${PNEUMA_FAULT_TRIALS:-4}
 dir=$(mktemp -d)
@@ -135,7 +125,32 @@ pair_none() {
 }
 trial "mpc+rig --log --summary" pair_full pair_none pair
 
-# Not covered here yet: excite --out and sysid --out (same OutputFile path as
-# merge; reliability_test.sh checks sysid leaves no file when it fails).
+# excite --out against a lockstep rig (the rig writes nothing; FAULT 6 ends it).
+ex() {  # ex OUT [PLAN ARGS...] (default: 1 s of random commands)
+  local rc_e=0 out=$1
+  shift
+  [ $# -gt 0 ] || set -- --plan random --duration 1
+  "$pneuma" excite --listen udp://127.0.0.1:0 "$@" --out "$out" --force >ex.out 2>ex.err &
+  local e=$!
+  pids=("$e")
+  for _ in $(seq 200); do grep -q "listening on" ex.err && break; sleep 0.05; done
+  local port
+  port=$(grep -m1 "listening on" ex.err | grep -o "127\.0\.0\.1:[0-9]*" | grep -o "[0-9]*$")
+  "$pneuma" rig --controller "udp://127.0.0.1:$port" --n-act 1 --mode chamber --lockstep --duration 30 --quiet || true
+  wait "$e" || rc_e=$?
+  pids=()
+  cat ex.err >&2
+  [ "$rc_e" -eq 0 ]
+}
+ex_w() { ex w/ex.csv; }
+ex_full() { [ "$(wc -l <w/ex.csv)" -gt 100 ] && head -1 w/ex.csv | grep -q "^t,u,p,v,v_dot,p_c,p_r$"; }
+ex_none() { [ -z "$(ls -A w)" ]; }
+trial "excite --out" ex_full ex_none ex_w
+
+# sysid --out (the fitted parameters) from an excitation log made above.
+ex in_ex.csv --plan steps --hold 0.3 --reset 0.1 2>/dev/null || fail "excite for the sysid input failed"
+sysid_full() { [ -s w/params.yaml ] && grep -q "problem\|model" w/params.yaml; }
+sysid_none() { [ -z "$(ls -A w)" ]; }
+trial "sysid --out" sysid_full sysid_none "$pneuma" sysid steps:in_ex.csv --model thinplate --out w/params.yaml --force
 
 echo "fault_property: all commands: $failed faulty runs failed cleanly (non-zero, nothing partial), $whole completed whole"

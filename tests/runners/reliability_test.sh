@@ -4,10 +4,7 @@
 # and no child outlives pneuma. Args: PNEUMA FAULT_WRITE_SO.
 set -euo pipefail
 pneuma=$(realpath "$1")
-shim=$(realpath "$2")
-# A sanitizer build's runtime must come first in LD_PRELOAD, before the shim.
-san_rt=$(ldd "$1" 2>/dev/null | awk '/lib(asan|tsan)\.so/ { print $3; exit }')
-[ -z "$san_rt" ] || shim="$san_rt $shim"
+source "$(dirname "$0")/../support/fault_shim_env.sh" "$1" "$2"  # sets $shim
 dir=$(mktemp -d)
 pids=()
 cleanup() {

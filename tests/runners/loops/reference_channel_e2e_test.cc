@@ -132,8 +132,9 @@ TEST(ReferenceChannelE2E, TrackedPressureFollowsAStreamedStep) {
   EXPECT_EQ(a1.header.seq, 1u);
   EXPECT_GE(a1.t_plant, 0.0);           // in a run: its plant time
   EXPECT_EQ(a1.t_start, a1.t_plant);    // "now" resolved to it
-  usleep(500000 * scale);
   // Another commander while the first is live (< 1 s since its REFERENCE): busy, nothing changes.
+  // The lease is 1 s of wall time whatever the build: this gap is not scaled.
+  usleep(300000);
   ReferenceAckMessage unused;
   EXPECT_EQ(Exchange(other, Step(1, 600e3), reference, &unused, &fault), 4);
   EXPECT_EQ(fault.code, kFaultBusy);
