@@ -84,9 +84,15 @@ asan_test() {
   # The fault soak: 30 s instead of 60, the same phases (they scale with it).
   local rc=0
   # The fault-write property test: 1 seeded fault point per command instead of 4.
+  # Not here: the identification accuracy suites (SysidRecovery, SysidClosedLoop:
+  # long Ipopt fits of the same fit code that SysidHonesty, SysidCli and the
+  # other sysid tests run here; 340 s of CPU under ASan). They run in the
+  # Release suite (README command two); PNEUMA_ASAN_ALL=1 runs them here too.
+  local skip=()
+  [ "${PNEUMA_ASAN_ALL:-0}" = 1 ] || skip=(-E '^(SysidRecovery|SysidClosedLoop)\.')
   PNEUMA_RANDOM_PROBLEMS_COUNT=${PNEUMA_RANDOM_PROBLEMS_COUNT:-60} SOAK_SECONDS=${SOAK_SECONDS:-30} \
   PNEUMA_FAULT_TRIALS=${PNEUMA_FAULT_TRIALS:-1} \
-  ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 1500 --repeat until-pass:2 || rc=$?
+  ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 1500 --repeat until-pass:2 "${skip[@]}" || rc=$?
   reports_clean asan || rc=1
   return $rc
 }
