@@ -115,6 +115,22 @@ std::string Robustness(const ExperimentOptions& o, const std::string& out) {
   return out;
 }
 
+// The result line of an experiment run over UDP: the loop's summary and
+// what ran, where and when.
+nlohmann::json UdpExperimentLine(const std::string& experiment, const std::string& problem, const std::string& solver,
+                                 double duration_s, const UdpLoopSummary& s) {
+  nlohmann::json j = s.ToJson();
+  j["experiment"] = experiment;
+  j["problem"] = problem;
+  j["solver"] = solver;
+  j["mode"] = "closed_loop_udp";
+  j["duration_s"] = duration_s;
+  j["git_revision"] = GitRevision();
+  j["machine"] = MachineInfo();
+  j["date"] = UtcNow();
+  return j;
+}
+
 std::string Hand(const ExperimentOptions& o, const std::string& out) {
   const double duration = o.duration_s > 0 ? o.duration_s : 60.0;
   const ProblemConfig cfg = ShippedProblemConfig("hand-40");
@@ -144,15 +160,7 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   lo.on_bound_ctx = &ctx;
   const UdpLoopSummary s = RunUdpController(mpc, lo);
   if (ctx.rig) ctx.rig->Terminate();  // the loop ended (its duration, or a signal): the rig ends with it
-  nlohmann::json j = s.ToJson();
-  j["experiment"] = "hand";
-  j["problem"] = cfg.name;
-  j["solver"] = mpc.name();
-  j["mode"] = "closed_loop_udp";
-  j["duration_s"] = duration;
-  j["git_revision"] = GitRevision();
-  j["machine"] = MachineInfo();
-  j["date"] = UtcNow();
+  nlohmann::json j = UdpExperimentLine("hand", cfg.name, mpc.name(), duration, s);
   const double mean_rmse = s.rmse_kPa.empty() ? 0 : std::accumulate(s.rmse_kPa.begin(), s.rmse_kPa.end(), 0.0) / s.rmse_kPa.size();
   fmt::print("hand-40 over UDP, {:.0f} s at 200 Hz: {} STATEs answered, {} late, reply latency p50/p99/max "
              "{:.0f}/{:.0f}/{:.0f} us, policy lag (state to policy ready) p50/p99 {:.1f}/{:.1f} ms, planner overruns {}/{}, mean RMSE {:.2f} kPa\n",
@@ -204,15 +212,7 @@ std::string Commanded(const ExperimentOptions& o, const std::string& out) {
   const UdpLoopSummary s = RunUdpController(mpc, lo);
   if (ctx.rig) ctx.rig->Terminate();
   if (ctx.commander) ctx.commander->Terminate();
-  nlohmann::json j = s.ToJson();
-  j["experiment"] = "commanded";
-  j["problem"] = cfg.name;
-  j["solver"] = mpc.name();
-  j["mode"] = "closed_loop_udp";
-  j["duration_s"] = duration;
-  j["git_revision"] = GitRevision();
-  j["machine"] = MachineInfo();
-  j["date"] = UtcNow();
+  nlohmann::json j = UdpExperimentLine("commanded", cfg.name, mpc.name(), duration, s);
   fmt::print("commanded (jump targets at 20 Hz over the reference channel), {:.0f} s: {} STATEs answered, {} late; "
              "REFERENCEs accepted {}, refused {}; RMSE to the streamed target {:.2f} kPa, max {:.1f} kPa\n",
              duration, s.states_answered, s.late_replies, s.references_accepted, s.references_refused,

@@ -21,41 +21,21 @@
 #include <utility>
 #include <vector>
 
+#include "tests/support/processes.h"
 #include "tests/timing_scale.h"
 
 namespace {
 
-const std::string kPneuma = std::string(PNEUMA_BINARY_DIR) + "/pneuma";
-
-pid_t Spawn(const std::vector<std::string>& args, const std::string& stderr_path) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    std::freopen(stderr_path.c_str(), "w", stderr);
-    std::freopen("/dev/null", "w", stdout);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int Wait(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using pneuma_test::kPneuma;
+using pneuma_test::Spawn;
+using pneuma_test::Wait;
 
 nlohmann::json ReadJson(const std::string& path) {
   std::ifstream in(path);
   return nlohmann::json::parse(in, nullptr, false);
 }
 
-std::string TempDir() {
-  char tmpl[] = "/tmp/pneuma_udp_XXXXXX";
-  return mkdtemp(tmpl);
-}
+std::string TempDir() { return pneuma_test::MakeTempDir("pneuma_udp"); }
 
 // Waits until `pneuma mpc` reports its socket bound ("mpc: listening"), at
 // most 60 s: a fixed sleep is too short when the controller starts slowly
@@ -74,8 +54,7 @@ bool Listening(pid_t mpc, const std::string& err_path) {
   return false;
 }
 
-// Below the kernel's ephemeral range (32768+), where other tests' port-0 sockets land.
-int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 12000; }
+using pneuma_test::Port;
 
 // `pneuma mpc --listen URL MPC_ARGS --summary dir/mpc.json` runs open-ended;
 // `pneuma rig --controller URL RIG_ARGS --summary dir/rig.json` runs to its

@@ -20,54 +20,20 @@
 #include "pneuma/common/clock.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/hardware/protocol/wire_protocol.h"
+#include "tests/support/processes.h"
 #include "tests/timing_scale.h"
 
 namespace {
 
 using namespace pneuma;
-const std::string kPneuma = std::string(PNEUMA_BINARY_DIR) + "/pneuma";
+using pneuma_test::kPneuma;
+using pneuma_test::Port;
+using pneuma_test::ReadText;
+using pneuma_test::Said;
+using pneuma_test::Spawn;
+using pneuma_test::Wait;
 
-pid_t Spawn(const std::vector<std::string>& args, const std::string& stderr_path) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    std::freopen(stderr_path.c_str(), "w", stderr);
-    std::freopen("/dev/null", "w", stdout);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int Wait(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-// Waits (at most 60 s) for `what` in the controller's stderr.
-bool Said(pid_t pid, const std::string& err, const std::string& what) {
-  for (int i = 0; i < 6000; ++i) {
-    if (ReadText(err).find(what) != std::string::npos) return true;
-    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
-    usleep(10000);
-  }
-  return false;
-}
-
-int Port(int offset) { return 20000 + (getpid() * 7 + offset) % 12000; }
-
-std::string TempDir() {
-  char tmpl[] = "/tmp/pneuma_ref_XXXXXX";
-  return mkdtemp(tmpl);
-}
+std::string TempDir() { return pneuma_test::MakeTempDir("pneuma_ref"); }
 
 // A one-point REFERENCE (held) at "now" for one actuator.
 std::vector<std::uint8_t> Step(std::uint32_t seq, double p_pa) {
