@@ -158,3 +158,46 @@ def test_torque_mode_on_two_muscles(controller, tmp_path):
         assert ack.header.seq == 1
         with pytest.raises(wire.CommanderError, match="torque 150 N m"):
             c.send_torque([150.0, 3e5])
+
+
+def test_a_python_driver_runs_pneuma_mpc_in_lockstep(cli, tmp_path):
+    """The driver half: a lab's driver written with pneuma.wire alone (HELLO,
+    then a STATE per tick answered by its COMMAND) runs `pneuma mpc --sync`,
+    and the commands drive a crude chamber toward the problem's reference."""
+    port = _free_port()
+    err = open(tmp_path / "mpc.err", "w+")
+    mpc = subprocess.Popen([cli, "mpc", "--listen", f"udp://127.0.0.1:{port}", "--problem", "chamber-sine", "--sync",
+                            "--rt-priority", "0", "--duration", "1"], stdout=subprocess.DEVNULL, stderr=err)
+    try:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.settimeout(0.2)
+        to = ("127.0.0.1", port)
+        t0 = time.monotonic_ns()
+        for attempt in range(100):  # until the controller is bound and answers
+            s.sendto(wire.encode_hello(wire.Hello(wire.Header(wire.HELLO, attempt, 1, 0, t0), 200.0)), to)
+            try:
+                reply = wire.decode(s.recv(2048))
+                break
+            except socket.timeout:
+                continue
+        else:
+            pytest.fail("no HELLO reply from pneuma mpc")
+        assert isinstance(reply, wire.Hello) and reply.rate_hz == 200.0
+        p, us = 101325.0, []
+        for k in range(200):
+            st = wire.State(wire.Header(wire.STATE, k, 1, 0, t0 + k * 5_000_000), 620e3, 101325.0, [p], [5e-6], [0.0],
+                            [True])
+            s.sendto(wire.encode_state(st), to)
+            cmd = wire.decode(s.recv(2048))
+            assert isinstance(cmd, wire.Command) and cmd.header.seq == k, cmd
+            u = cmd.u[0]
+            assert math.isfinite(u) and -10.0 <= u <= 10.0, u
+            us.append(u)
+            p = min(620e3, max(101325.0, p + 40e3 * u * 0.005 / 0.005 * 0.05))  # fills for u > 0, vents for u < 0
+        # From room pressure the reference (a sine around 350 kPa) asks to fill first.
+        assert max(us[:20]) > 0, us[:20]
+        assert len(set(round(u, 6) for u in us)) > 10, "the commands do not change with the state"
+    finally:
+        mpc.terminate()
+        mpc.wait(30)
+        err.close()
