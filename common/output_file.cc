@@ -217,12 +217,27 @@ void OutputFile::Fail(const std::string& what, int err) {
 }
 
 void OutputFile::Commit() {
+  Finish();
+  Publish();
+}
+
+void OutputFile::Finish() {
   if (fd_ < 0) throw std::runtime_error(fmt::format("{}: already committed or failed", path_));
   if (!FlushBuffer()) Fail(error_op_, error_);
   if (::fsync(fd_) != 0) Fail("fsync failed", errno);
+  struct stat st {};
+  if (::fstat(fd_, &st) == 0) {
+    dev_ = st.st_dev;
+    ino_ = st.st_ino;
+  }
   const int fd = fd_;
   fd_ = -1;
   if (::close(fd) != 0) Fail("close failed", errno);
+  finished_ = true;
+}
+
+void OutputFile::Publish() {
+  if (!finished_ || temp_.empty()) throw std::runtime_error(fmt::format("{}: not finished, or already published", path_));
   try {
     MoveIntoPlace(temp_, path_, force_);
   } catch (...) {
@@ -231,6 +246,25 @@ void OutputFile::Commit() {
     throw;
   }
   temp_.clear();
+}
+
+void OutputFile::Withdraw() noexcept {
+  struct stat st {};
+  if (finished_ && temp_.empty() && ::lstat(path_.c_str(), &st) == 0 && st.st_dev == dev_ && st.st_ino == ino_)
+    ::unlink(path_.c_str());
+}
+
+void CommitTogether(const std::vector<OutputFile*>& files) {
+  for (OutputFile* f : files) f->Finish();  // a failure here: nothing moved; the destructors remove the rest
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    try {
+      files[i]->Publish();
+    } catch (const std::runtime_error& e) {
+      for (std::size_t j = 0; j < i; ++j) files[j]->Withdraw();
+      throw std::runtime_error(fmt::format("{} (the {} file(s) of the same output moved before it were withdrawn)",
+                                           e.what(), i));
+    }
+  }
 }
 
 void WriteFileAtomic(const std::string& path, std::string_view text, bool force) {

@@ -52,8 +52,15 @@ class OutputFile {
   bool Flush() noexcept;
   /// Flushes, fsyncs, closes and moves the file into place. Throws
   /// std::runtime_error naming the path and the reason (the temporary file
-  /// is removed; nothing is left at the path).
+  /// is removed; nothing is left at the path). Finish + Publish.
   void Commit();
+  /// The first half of Commit: flush, fsync, close (throws as Commit).
+  void Finish();
+  /// The second half: moves the finished file into place (throws as Commit).
+  void Publish();
+  /// Undoes Publish: removes the file at the path if it is still the one
+  /// this object put there (same inode). For CommitTogether's roll-back.
+  void Withdraw() noexcept;
 
   const std::string& path() const { return path_; }
   bool failed() const { return error_ != 0; }
@@ -66,12 +73,21 @@ class OutputFile {
 
   std::string path_, temp_;
   bool force_;
+  bool finished_ = false;
+  unsigned long long dev_ = 0, ino_ = 0;  // of the finished file, for Withdraw
   int fd_ = -1;
   int error_ = 0;         // first write errno
   std::string error_op_;  // what failed
   std::vector<char> buffer_;
   std::size_t used_ = 0;
 };
+
+/// Several files of one output (the rig's actuator_XX.csv, excite's
+/// OUT_XX.csv) as a set: every file is finished first, then all are moved
+/// into place; if a move fails, the files already moved are withdrawn, so
+/// either all of them appear or none. Throws std::runtime_error naming the
+/// file that failed.
+void CommitTogether(const std::vector<OutputFile*>& files);
 
 /// The whole file in one go: OutputFile + Write + Commit.
 void WriteFileAtomic(const std::string& path, std::string_view text, bool force);

@@ -75,7 +75,9 @@ bool RigLog::Append(double t_s, const double* u, const RigSensors& s) {
 }
 
 void RigLog::Commit() {
-  for (auto& f : files_) f->Commit();  // the first failure throws; the rest are removed unwritten
+  std::vector<OutputFile*> all;
+  for (auto& f : files_) all.push_back(f.get());
+  CommitTogether(all);  // every actuator's file appears, or none
 }
 
 }  // namespace pneuma

@@ -36,8 +36,8 @@ class RigLog {
   /// false (and counts it) when a write fails; Commit then reports it.
   bool Append(double t_s, const double* u, const RigSensors& s);
   /// Checks every write through fsync and close and moves the files into
-  /// place. Throws std::runtime_error naming the file and the reason (no log
-  /// file is left then).
+  /// place, as a set (CommitTogether). Throws std::runtime_error naming the
+  /// file and the reason (no log file is left then).
   void Commit();
 
   int n_act() const { return static_cast<int>(files_.size()); }

@@ -9,6 +9,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "pneuma/common/output_file.h"
 #include "pneuma/common/status_line.h"
 #include "pneuma/common/clock.h"
 #include "pneuma/hardware/protocol/protocol_session.h"
@@ -270,14 +271,20 @@ void ExciteController::Impl::SendShutdown() {
   Send(EncodeFault(f, tx, sizeof tx, key()), session->peer());
 }
 
+// Every actuator's log appears, or none (CommitTogether).
 void ExciteController::Impl::WriteLogs() {
   std::uint64_t rows = 0;
+  std::vector<std::unique_ptr<OutputFile>> files;
+  std::vector<OutputFile*> all;
   for (int i = 0; i < n; ++i) {
     auto& L = logs[static_cast<std::size_t>(i)];
     L.source = sum.files[static_cast<std::size_t>(i)];
-    WriteLogCsv(L.source, L, o.force);
+    files.push_back(std::make_unique<OutputFile>(L.source, o.force));
+    files.back()->Write(LogCsvText(L));
+    all.push_back(files.back().get());
     rows = std::max<std::uint64_t>(rows, L.size());
   }
+  CommitTogether(all);
   sum.rows = rows;
 }
 

@@ -212,7 +212,7 @@ SysidLog ReadLogCsv(const std::string& path, std::size_t min_rows) {
   return ParseLogCsv(text, path, min_rows);
 }
 
-void WriteLogCsv(const std::string& path, const SysidLog& log, bool force) {
+std::string LogCsvText(const SysidLog& log) {
   std::string s = "t,u,p,v,v_dot,p_c,p_r\n";
   s.reserve(log.size() * 96 + 32);
   char buf[64];
@@ -224,8 +224,12 @@ void WriteLogCsv(const std::string& path, const SysidLog& log, bool force) {
       s += c + 1 < kNumColumns ? ',' : '\n';
     }
   }
+  return s;
+}
+
+void WriteLogCsv(const std::string& path, const SysidLog& log, bool force) {
   try {
-    WriteFileAtomic(path, s, force);
+    WriteFileAtomic(path, LogCsvText(log), force);
   } catch (const std::runtime_error& e) {
     throw LogError(e.what());
   }

@@ -81,5 +81,7 @@ SysidLog ReadLogCsv(const std::string& path, std::size_t min_rows = kMinLogRows)
 /// replaces a regular file only). Throws LogError naming the path and the
 /// reason when writing fails.
 void WriteLogCsv(const std::string& path, const SysidLog& log, bool force = false);
+/// The CSV text WriteLogCsv writes (header and shortest round-trip decimals).
+std::string LogCsvText(const SysidLog& log);
 
 }  // namespace pneuma::sysid

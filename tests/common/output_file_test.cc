@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <memory>
+#include <vector>
 #include <fstream>
 #include <sstream>
 
@@ -258,6 +260,47 @@ TEST(StagedFolder, AGuardedFileIsReplacedOnlyWithForce) {
   s.Commit();
   EXPECT_EQ(Slurp(dir + "/index.html"), "new");
   EXPECT_EQ(EntriesIn(dir), 1);
+}
+
+}  // namespace
+}  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+TEST(OutputFile, CommitTogetherPublishesAllOrNone) {
+  TempDir d;
+  std::vector<std::unique_ptr<OutputFile>> files;
+  std::vector<OutputFile*> all;
+  for (const char* name : {"a.csv", "b.csv", "c.csv"}) {
+    files.push_back(std::make_unique<OutputFile>(d.File(name), false));
+    files.back()->Write(std::string(name) + "\n");
+    all.push_back(files.back().get());
+  }
+  { std::ofstream(d.File("c.csv")) << "appeared meanwhile\n"; }  // the last move will fail
+  try {
+    CommitTogether(all);
+    FAIL() << "c.csv appeared meanwhile: the set must not be published";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("c.csv"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("withdrawn"), std::string::npos) << e.what();
+  }
+  files.clear();
+  EXPECT_FALSE(fs::exists(d.File("a.csv")));
+  EXPECT_FALSE(fs::exists(d.File("b.csv")));
+  EXPECT_EQ(Slurp(d.File("c.csv")), "appeared meanwhile\n");
+  EXPECT_EQ(EntriesIn(d.path), 1);  // no temporaries left
+
+  std::vector<std::unique_ptr<OutputFile>> again;
+  std::vector<OutputFile*> set;
+  for (const char* name : {"a.csv", "b.csv"}) {
+    again.push_back(std::make_unique<OutputFile>(d.File(name), false));
+    again.back()->Write("x\n");
+    set.push_back(again.back().get());
+  }
+  CommitTogether(set);
+  EXPECT_EQ(Slurp(d.File("a.csv")), "x\n");
+  EXPECT_EQ(Slurp(d.File("b.csv")), "x\n");
 }
 
 }  // namespace

@@ -114,9 +114,9 @@ pair() {
 }
 pair_full() { [ -s w/mpc.json ] && [ -s w/rig.json ] && [ "$(wc -l <w/mpc.jsonl)" -gt 10 ] && \
   [ "$(wc -l <w/riglog/actuator_00.csv)" -gt 10 ] && whole_lines w/mpc.jsonl; }
-# Each of a side's files is whole or absent; the other side may have finished.
-# (A side's files are committed one by one, not as a set: the rig's log may be
-# whole while its summary, written after it, failed.)
+# Each of a side's outputs is whole or absent; the other side may have finished.
+# (The rig's log files are one set, all or none; its summary is written after
+# them, so the log may be whole while the summary failed.)
 pair_none() {
   { [ ! -e w/mpc.jsonl ] || { [ "$(wc -l <w/mpc.jsonl)" -gt 10 ] && whole_lines w/mpc.jsonl; }; } &&
   { [ ! -e w/mpc.json ] || [ -s w/mpc.json ]; } &&
