@@ -1,5 +1,5 @@
 #pragma once
-// Thin-plate chamber pressure dynamics (spec pneumatics.md section 4): the
+// Thin-plate chamber pressure dynamics (docs/physics.md: "Chamber pressure dynamics"): the
 // one home of the chamber pressure rate. The planner's dynamics, the
 // simulated rig and the identification all evaluate it through
 // ChamberPortFlows and ChamberPressureRate.

@@ -1,5 +1,5 @@
 #pragma once
-// Gas constants of the thin-plate orifice model (spec pneumatics.md section 1).
+// Gas constants of the thin-plate orifice model (docs/physics.md: "Gas constants").
 #include <string>
 
 namespace pneuma {

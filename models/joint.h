@@ -1,5 +1,5 @@
 #pragma once
-// Antagonistic 1-DoF joint driven by two muscles (spec pneumatics.md section 8),
+// Antagonistic 1-DoF joint driven by two muscles (docs/physics.md: "Antagonistic joint"),
 // pressures by the parametric model in continuous form.
 #include <string>
 

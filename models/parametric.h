@@ -1,5 +1,5 @@
 #pragma once
-// The fitted first-order ("parametric") pressure model (spec pneumatics.md section 5).
+// The fitted first-order ("parametric") pressure model (docs/physics.md: "Parametric pressure model").
 //
 // The model is linear in p, so it works in any pressure unit as long as p,
 // p_c and p_r share it: the planning problems use MPa. Volumes enter in cm^3.

@@ -1,5 +1,5 @@
 #pragma once
-// Thin-plate orifice mass flow per unit area (spec pneumatics.md section 2),
+// Thin-plate orifice mass flow per unit area (docs/physics.md: "Thin-plate orifice flow"),
 // with the regularized subsonic band that bounds the slope at equal pressure.
 #include "pneuma/models/autodiff.h"
 #include "pneuma/models/gas.h"

@@ -1,5 +1,5 @@
 #pragma once
-// Port areas of the proportional 5/3 spool valve (spec pneumatics.md section 3).
+// Port areas of the proportional 5/3 spool valve (docs/physics.md: "Valve port areas").
 #include <string>
 
 #include "pneuma/models/autodiff.h"

@@ -1,5 +1,5 @@
 #pragma once
-// The discrete optimal-control problem of spec problems.md section 1:
+// The discrete optimal-control problem of docs/problem-files.md, "The optimal-control problem":
 //   min sum_k l(x_k, u_k, k) + l_f(x_N)  s.t.  x_{k+1} = F(x_k, u_k, k),
 //   u_min <= u_k <= u_max,  g(x_k, u_k, k) <= 0.
 #include <Eigen/Core>

@@ -1,5 +1,5 @@
 #pragma once
-// Plain data that fully describes a problem (spec problems.md section 5): the
+// Plain data that fully describes a problem (docs/problem-files.md): the
 // YAML file maps onto it key by key, the shipped problems are instances of it,
 // and BuildProblem() turns it into a solvable Problem.
 #include <cstdint>

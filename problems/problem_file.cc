@@ -1,4 +1,4 @@
-// YAML problem files (spec problems.md section 5).
+// YAML problem files (docs/problem-files.md).
 //
 // The accepted keys, with type, unit, range and meaning, are the key table
 // below (KeyTable); docs/problem-file-keys.md is generated from it
@@ -702,7 +702,7 @@ std::string ProblemConfigToYaml(const ProblemConfig& c) {
   const TrackingWeights& w = c.cost;
 
   std::string y;
-  y += "# Pneuma problem file (spec problems.md section 5), written by ProblemConfigToYaml:\n";
+  y += "# Pneuma problem file (docs/problem-files.md), written by ProblemConfigToYaml:\n";
   y += "# every key is spelled out so that the study can be repeated exactly.\n";
   y += fmt::format("problem: {}\n", base);
   y += fmt::format("name: {}\n", Quote(c.name));

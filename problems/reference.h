@@ -1,5 +1,5 @@
 #pragma once
-// Desired trajectories (spec problems.md section 3), seeded and reproducible:
+// Desired trajectories (docs/problem-files.md), seeded and reproducible:
 // each is a pure function of time, so a receding horizon just asks for later t.
 #include <cstdint>
 #include <memory>

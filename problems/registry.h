@@ -1,5 +1,5 @@
 #pragma once
-// The shipped benchmark problems (spec problems.md section 4).
+// The shipped benchmark problems (docs/problem-files.md, "Shipped problems").
 #include <string>
 #include <vector>
 

@@ -1,5 +1,5 @@
 #pragma once
-// The tracking costs of spec problems.md section 2. Pressures in MPa, commands in V.
+// The tracking costs of docs/problem-files.md, "The optimal-control problem". Pressures in MPa, commands in V.
 #include <memory>
 
 #include "pneuma/problems/cost.h"

@@ -10,7 +10,7 @@
 
 namespace pneuma {
 
-/// One sample of the rig, with the meaning of a wire STATE (wire-protocol.md):
+/// One sample of the rig, with the meaning of a wire STATE (docs/wire-protocol.md):
 /// header.seq +1 per tick, header.t_ns the driver's clock at the sample,
 /// header.flags kStateFlagSafeMode / kStateFlagStale, header.n_act; p_c, p_r
 /// and per actuator p [Pa], v [m^3], v_dot [m^3/s], valid.

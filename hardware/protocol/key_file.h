@@ -1,6 +1,6 @@
 #pragma once
 // The --key-file of every end of an authenticated control link
-// (wire-protocol.md, "Authentication (optional)"; docs/link-security.md).
+// (docs/wire-protocol.md, "Authentication (optional)"; docs/link-security.md).
 #include <string>
 
 #include "pneuma/hardware/protocol/wire_protocol.h"

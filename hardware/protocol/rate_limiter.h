@@ -1,6 +1,6 @@
 #pragma once
 // At most one event per interval, on a caller-supplied clock: the FAULT rate
-// limits of both ends (wire-protocol.md, Validity; README "Security of the
+// limits of both ends (docs/wire-protocol.md, Validity; README "Security of the
 // control link"). Pure and allocation-free so the reply path can use it.
 #include <cstdint>
 

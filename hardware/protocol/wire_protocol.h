@@ -1,5 +1,5 @@
 #pragma once
-// Driver <-> controller wire protocol, version 1 (spec wire-protocol.md):
+// Driver <-> controller wire protocol, version 1 (docs/wire-protocol.md):
 // pure encode / decode of datagrams, no I/O. Every message has fixed
 // capacity, so decoding never allocates and never sizes anything from a
 // packet field.

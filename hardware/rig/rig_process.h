@@ -1,6 +1,6 @@
 #pragma once
 // The simulated rig as a separate process: the DRIVER end of the wire
-// protocol (wire-protocol.md) over UDP, with the SimRig plant behind it.
+// protocol (docs/wire-protocol.md) over UDP, with the SimRig plant behind it.
 //
 // Run: bind (default 127.0.0.1, ephemeral port), send HELLO (rate_hz, n_act)
 // to the controller every hello_interval_s until the HELLO reply (FAULT 4 in

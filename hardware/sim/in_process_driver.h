@@ -2,7 +2,7 @@
 // A lockstep in-process driver over the simulated plant, for deterministic
 // closed-loop tests without sockets: each WriteCommands (or SkipTick) closes
 // the current tick and advances the plant by one tick. The driver-side rules
-// of wire-protocol.md apply as on the UDP rig: commands clamped to the
+// of docs/wire-protocol.md apply as on the UDP rig: commands clamped to the
 // valve's hardware range, the last valid command held, and the watchdog
 // (three consecutive ticks without a valid command -> every valve to the
 // safe value -1 V, state flag bit 0, one FAULT 3 per trip).

@@ -10,7 +10,7 @@
 //   mode: hand           # hand (muscle pairs on antagonistic joints) | chamber
 //                        # (sealed volume-locked chambers, no seal leak)
 //   p_room: 101325       # room / exhaust pressure [Pa] (> 0)
-//   valve:               # pneumatics.md section 3 (b is fixed at 1)
+//   valve:               # docs/physics.md, "Valve port areas" (b is fixed at 1)
 //     a_max: 8.0e-7      # open port area [m^2] (> 0)
 //     a_leak: 1.0e-10    # closed port area [m^2] (> 0)
 //     k: 2.5             # Gompertz growth [1/V] (> 0)
@@ -30,7 +30,7 @@
 //     length: 0.3        # [m] (>= 0) or the words short (0.3) | long (2.0);
 //                        # adds pi (d/2)^2 L of volume and a command delay L/343 s
 //     inner_diameter: 2.5e-3  # [m] (> 0)
-//   joint:               # pneumatics.md section 8
+//   joint:               # docs/physics.md, "Antagonistic joint"
 //     area: 6.8e-5       # piston area [m^2]
 //     r_p: 0.01          # pulley radius [m]
 //     l_mid: 0.01875     # chamber length at th = 0 [m]

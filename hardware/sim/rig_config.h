@@ -1,5 +1,7 @@
 #pragma once
-// Configuration of the simulated rig (spec pneumatics.md sections 3, 4, 7, 8):
+// Configuration of the simulated rig (docs/physics.md: "Valve port areas",
+// "Chamber pressure dynamics", "Hardware the simulated rig stands in for",
+// "Antagonistic joint"):
 // a plain struct with documented defaults, SI units, and a strict YAML loader.
 // The YAML key reference is the comment block at the top of rig_config.cc.
 #include <cstdint>
@@ -57,7 +59,7 @@ struct RigConfig {
   std::uint64_t seed = 1;  ///< seeds every noise source (same seed: same run)
   RigMode mode = RigMode::kHand;
 
-  // ---- gas and valve (pneumatics.md sections 1, 3) ----
+  // ---- gas and valve (docs/physics.md: "Gas constants", "Valve port areas") ----
   GasConstants gas;
   ValveParams valve;
   double delta = 0.005;           ///< regularized flow band [-] (section 2)

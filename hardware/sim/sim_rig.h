@@ -2,7 +2,7 @@
 // The simulated rig: the plant the hardware driver stands in for. Pure (no
 // I/O, no clock), deterministic for a seed, allocation-free per tick.
 //
-// State, per actuator i: chamber pressure p_i (thin-plate model, pneumatics.md
+// State, per actuator i: chamber pressure p_i (thin-plate model, docs/physics.md
 // section 4, with the spool position as the valve command and the air-seal
 // leak to the room), spool position s_i and velocity (2nd-order lag toward
 // the delayed command plus spool noise), and the pressure sensor's low-pass

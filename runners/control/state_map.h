@@ -4,7 +4,7 @@
 //   chambers (chamber-*, hand-40): x = [p, w] per actuator, each actuator's
 //     measured volume and rate held over the horizon;
 //   joint (joint-1dof): x = [th, th_dot, p1, p2, w1, w2], the angle and its
-//     rate estimated from the two muscles' volume sensors (pneumatics.md
+//     rate estimated from the two muscles' volume sensors (docs/physics.md
 //     section 8: v1 - v2 = 2 A r_p th, so dead and tube volumes cancel).
 // Allocation-free: the reply path evaluates it on every STATE.
 #include <memory>

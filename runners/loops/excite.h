@@ -1,7 +1,7 @@
 #pragma once
 // `pneuma excite`: runs an identification experiment through any driver (the
 // simulated rig or a real one) by playing the controller's side of the wire
-// protocol (wire-protocol.md): bind, wait for the driver's HELLO, answer it
+// protocol (docs/wire-protocol.md): bind, wait for the driver's HELLO, answer it
 // through ProtocolSession, then answer every STATE with a COMMAND carrying the
 // plan's command for that tick, and log the samples.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// Result lines (spec problems.md section 6): one JSON object per solve, one
+// Result lines (docs/solvers.md, "The result line"): one JSON object per solve, one
 // line each in a .jsonl file.
 #include <nlohmann/json.hpp>
 #include <string>

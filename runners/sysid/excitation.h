@@ -5,7 +5,7 @@
 // - steps: for each level (shuffled, seeded) first full vent (u_min) for
 //   reset_s, then the level for hold_s; then full fill (u_max) for reset_s,
 //   then the level again for hold_s. So every level is reached from both
-//   extremes (p_r and p_c) on a volume-locked chamber (pneumatics.md
+//   extremes (p_r and p_c) on a volume-locked chamber (docs/physics.md
 //   section 3), and each hold settles (the slowest 90 % time is ~0.6 s).
 // - sweep: hold u_lo for settle_s, then sweep up to u_hi and back down,
 //   slowly: rate_center [V/s] within |u| <= center_halfwidth, rising linearly

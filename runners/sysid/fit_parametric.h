@@ -1,5 +1,5 @@
 #pragma once
-// Fit of the parametric pressure model (pneumatics.md section 5) to logs.
+// Fit of the parametric pressure model (docs/physics.md: "Parametric pressure model") to logs.
 //
 // Stage 1, steady state: c2, c3, c4 of s(u) by least squares of s(u_k) - p_k
 //   over every row of the sweep logs (no holdout: the up and down halves of

@@ -1,5 +1,5 @@
 #pragma once
-// Fit of the thin-plate valve model (pneumatics.md sections 2-4) to logs.
+// Fit of the thin-plate valve model (docs/physics.md: "Thin-plate orifice flow", "Chamber pressure dynamics") to logs.
 //
 // Stage A, port areas per step: every hold of a constant command in the
 //   training part of a steps log is a step response. For each command level

@@ -1,7 +1,7 @@
 #pragma once
 // A simple simulated thin-plate chamber that writes identification logs:
 // for tests (known parameters, seeded noise) and offline trials of a plan.
-// RK4 with fine substeps on ThinPlateChamber::PressureRate (pneumatics.md
+// RK4 with fine substeps on ThinPlateChamber::PressureRate (docs/physics.md
 // section 4), the command held over each sample interval, the chamber volume
 // optionally moving (a piston v = base + area * (l_mid + l_amp sin(2 pi f t))),
 // a slowly drifting supply pressure, and Gaussian noise on the logged p only.

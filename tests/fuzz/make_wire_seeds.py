@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Writes the wire-protocol seed corpus (tests/fuzz/corpus/wire/): valid
-datagrams of every type as the encoder writes them (spec wire-protocol.md;
+datagrams of every type as the encoder writes them (docs/wire-protocol.md;
 hardware/wire_protocol.cc), so the fuzzer starts from accepted framing.
 Run from anywhere: python3 tests/fuzz/make_wire_seeds.py"""
 import hashlib

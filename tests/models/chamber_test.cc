@@ -1,4 +1,4 @@
-// Thin-plate chamber dynamics (spec pneumatics.md section 4): derivatives of
+// Thin-plate chamber dynamics (docs/physics.md: "Chamber pressure dynamics"): derivatives of
 // the pressure rate in every flow regime of both ports, steady states, the
 // step-response figures of section 3, and RK4 substep convergence.
 #include <gtest/gtest.h>

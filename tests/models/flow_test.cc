@@ -1,4 +1,4 @@
-// Thin-plate flow function and valve port areas (spec pneumatics.md sections 2-3):
+// Thin-plate flow function and valve port areas (docs/physics.md: "Thin-plate orifice flow", "Valve port areas"):
 // AutoDiff derivatives against central differences in every flow regime, C^1
 // continuity at every branch boundary, the band regularization, and the
 // orifice sanity figures.

@@ -1,4 +1,4 @@
-// Antagonistic joint (spec pneumatics.md section 8): JointRate Jacobians
+// Antagonistic joint (docs/physics.md: "Antagonistic joint"): JointRate Jacobians
 // against central differences, and the geometry and balance it encodes.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// The parametric pressure model (spec pneumatics.md section 5): derivatives of
+// The parametric pressure model (docs/physics.md: "Parametric pressure model"): derivatives of
 // the rate and of the exact step, the exact step against a fine RK4 of the
 // rate, and unconditional stability of the exact step.
 #include <gtest/gtest.h>

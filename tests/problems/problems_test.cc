@@ -1,7 +1,7 @@
 // Properties of the problem layer, independent of the YAML loader: every
 // shipped problem builds and is well-formed, the stacked hand equals its
 // blocks, derivatives match central differences at seeded points, the
-// references behave as spec problems.md section 3 says, the horizon shifts,
+// references behave as docs/problem-files.md says, the horizon shifts,
 // path constraints and MaxViolation.
 #include <gtest/gtest.h>
 

@@ -10,7 +10,7 @@
 //   Its held-out 200 ms open-loop RMSE (0.53 kPa) is the sensor noise (0.5 kPa):
 //   bound 0.7 kPa.
 // - Parametric: a first-order model of the thin-plate plant has a structural
-//   error (pneumatics.md section 5 quotes ~15 kPa for 200 ms predictions on the
+//   error (docs/physics.md, "Parametric pressure model" quotes ~15 kPa for 200 ms predictions on the
 //   default plant). Measured on the held-out random data: 14.8 kPa fitted vs
 //   16.5 kPa with the defaults here (one-step 3.4 kPa); over four more seed
 //   sets 12.9-16.6 kPa fitted (defaults 14.8-17.0), one-step 3.5-4.3 kPa.
