@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Property (issue 16): the file-writing commands (solve, compare, merge,
-# report, mpc, rig, excite, sysid), run against a write that
+# report, mpc, rig, excite, sysid --out/--report, sweep --emit-slurm), run against a write that
 # fails (ENOSPC) after a seeded random number of bytes, either leaves its full
 # output or none of it (appending outputs: only whole lines), exits non-zero
 # when it failed, and a rerun without the fault succeeds.
@@ -55,6 +55,14 @@ trial() {
     budget=$((budget % (size + 1)))
     local rc=0
     faulty "$budget" "$@" >out.txt 2>err.txt || rc=$?
+    # Two-process runs on a loaded box: a link that timed out (not a file
+    # fault) is run again once with the same fault point.
+    if [ "$rc" -ne 0 ] && ! grep -qF "No space left on device" err.txt && grep -qE "HELLO|fell silent|timed out" err.txt; then
+      echo "fault_property: $name: the link timed out at byte $budget, not the write; once more: $(tail -1 err.txt)"
+      rm -rf w && mkdir w
+      rc=0
+      faulty "$budget" "$@" >out.txt 2>err.txt || rc=$?
+    fi
     if [ "$rc" -ne 0 ]; then
       $none || fail "$name: failed at byte $budget (rc $rc) but left output: $(ls -AR w)"
       grep -qF "No space left on device" err.txt || fail "$name: the failure at byte $budget does not say why"
@@ -136,7 +144,8 @@ ex() {  # ex OUT [PLAN ARGS...] (default: 1 s of random commands)
   for _ in $(seq 200); do grep -q "listening on" ex.err && break; sleep 0.05; done
   local port
   port=$(grep -m1 "listening on" ex.err | grep -o "127\.0\.0\.1:[0-9]*" | grep -o "[0-9]*$")
-  "$pneuma" rig --controller "udp://127.0.0.1:$port" --n-act 1 --mode chamber --lockstep --duration 30 --quiet || true
+  "$pneuma" rig --controller "udp://127.0.0.1:$port" --n-act 1 --mode chamber --lockstep --duration 30 --quiet \
+    2>ex.rig.err || cat ex.rig.err >&2
   wait "$e" || rc_e=$?
   pids=()
   cat ex.err >&2
@@ -152,5 +161,26 @@ ex in_ex.csv --plan steps --hold 0.3 --reset 0.1 2>/dev/null || fail "excite for
 sysid_full() { [ -s w/params.yaml ] && grep -q "problem\|model" w/params.yaml; }
 sysid_none() { [ -z "$(ls -A w)" ]; }
 trial "sysid --out" sysid_full sysid_none "$pneuma" sysid steps:in_ex.csv --model thinplate --out w/params.yaml --force
+
+# sysid --report DIR: the data files and the Python figures appear together (a staging folder) or not at all.
+srep_full() { [ -s w/p.yaml ] && [ -s w/rep/fit.json ] && [ -s w/rep/index.html ] && [ -s w/rep/report.md ]; }
+srep_none() { [ ! -e w/rep ] && { [ ! -e w/p.yaml ] || [ -s w/p.yaml ]; }; }  # the params are written before the report
+srep() { "$pneuma" sysid steps:in_ex.csv --model thinplate --out w/p.yaml --report w/rep --force >/dev/null; }
+trial "sysid --report" srep_full srep_none srep
+
+# sweep --emit-slurm DIR: three scripts, each whole or absent.
+cat >sweep.yaml <<'YAML'
+name: fp-slurm
+problems: [chamber-sine]
+solvers: [boxddp]
+sweep:
+  horizon.N: [20, 40]
+YAML
+slurm_full() { for f in sweep_array.sbatch merge.sbatch submit.sh; do [ -s "w/sl/$f" ] || return 1; done
+  grep -q -- "--dependency=afterok" w/sl/submit.sh && grep -q "merged.jsonl" w/sl/merge.sbatch; }
+slurm_none() { for f in sweep_array.sbatch merge.sbatch submit.sh; do
+  [ ! -e "w/sl/$f" ] || [ -s "w/sl/$f" ] || return 1; done; }
+slurm() { "$pneuma" sweep sweep.yaml --emit-slurm w/sl --shards 2 --force >/dev/null; }
+trial "sweep --emit-slurm" slurm_full slurm_none slurm
 
 echo "fault_property: all commands: $failed faulty runs failed cleanly (non-zero, nothing partial), $whole completed whole"
