@@ -15,20 +15,15 @@
 
 #include "pneuma/common/input_file.h"
 #include "pneuma/common/staged_folder.h"
+#include "tests/support/temp_dir.h"
 
 namespace pneuma {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "pneuma_output_file_XXXXXX").string();
-    path = ::mkdtemp(t.data());
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string File(const std::string& name) const { return (path / name).string(); }
+struct TempDir : pneuma_test::TempDir {
+  TempDir() : pneuma_test::TempDir("pneuma_output_file") {}
 };
 
 std::string Slurp(const std::string& p) {

@@ -13,18 +13,15 @@
 #include <string>
 #include <thread>
 
+#include "tests/support/temp_dir.h"
+
 namespace pneuma {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "pneuma_tick_log_XXXXXX").string();
-    path = ::mkdtemp(t.data());
-  }
-  ~TempDir() { fs::remove_all(path); }
+struct TempDir : pneuma_test::TempDir {
+  TempDir() : pneuma_test::TempDir("pneuma_tick_log") {}
 };
 
 void PushRow(TickLog& log, uint32_t seq) {
