@@ -356,7 +356,7 @@ void RigRun::CloseTick(bool served, double command_offset_s) {
 
 // On a terminal, every few seconds: plant time, ticks, and what went wrong so far.
 void RigRun::PrintStatus(std::int64_t max_ticks) {
-  if (!status_.Due(MonoNs())) return;
+  if (!status_.enabled() || !status_.Due(MonoNs())) return;  // no clock read per tick when off
   const double t = static_cast<double>(rig_->now_ns()) * 1e-9;
   if (max_ticks > 0)
     fmt::print(stderr, "pneuma rig: t {:.1f} of {:.1f} s, ", t, static_cast<double>(max_ticks) / o_.config.rate_hz);

@@ -124,7 +124,6 @@ UdpControllerLoop::UdpControllerLoop(Controller& c, const UdpLoopOptions& o)
       period_us_(1e6 / o.rate_hz),
       pressure_error_(static_cast<size_t>(c.n_act())),
       angle_error_(static_cast<size_t>(c.n_joints())),
-      status_(o.status_lines),
       planner_faults_(o.planner_fault_interval_ns) {
   if (!o.reference.empty()) {
     if (const std::string why = c.StreamRefusal(); !why.empty()) throw std::invalid_argument("--reference: " + why);

@@ -34,7 +34,6 @@ struct UdpLoopOptions {
   std::string log_path;         ///< per-tick JSONL log, LOG.partial while running (tick_log.h)
   bool force = false;           ///< the log may replace a regular file
   bool synchronous_planning = false;  ///< plan inline before replying (lockstep rigs)
-  bool status_lines = true;     ///< a status line every few seconds when stderr is a terminal
   const std::atomic<bool>* stop = nullptr;
   /// SCHED_FIFO priority of the reply thread (the caller's), 1..99; 0 keeps
   /// the normal policy. Refused (no privilege): a warning, the loop runs on.
