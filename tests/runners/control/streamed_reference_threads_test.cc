@@ -28,10 +28,16 @@ std::unique_ptr<ReferenceMessage> Constant(int k) {
   return m;
 }
 
+constexpr double kNewest = 1e5 + kReferences;
+
+// Reads until the newest target arrives, so the check does not depend on how
+// the scheduler interleaves the threads (on a loaded 2-core machine the
+// writer can finish before a reader first runs).
 template <typename View>
-void CheckWholeAndMonotone(const std::atomic<bool>& done, View view, int& seen, bool& ok) {
+void CheckWholeAndMonotone(std::atomic<int>& started, View view, int& seen, bool& ok) {
+  started.fetch_add(1, std::memory_order_acq_rel);
   double last = 0;
-  while (!done.load(std::memory_order_acquire)) {
+  while (last != kNewest) {
     const StreamedTarget& t = view();
     if (!t.active()) continue;
     const double v = t.At(0, 0.02);
@@ -45,28 +51,28 @@ void CheckWholeAndMonotone(const std::atomic<bool>& done, View view, int& seen, 
 
 TEST(ReferenceStreamThreads, ReadersSeeWholeTargetsInOrder) {
   ReferenceStream stream(kActuators, TorqueMapping{});
-  std::atomic<bool> done{false};
+  std::atomic<int> started{0};
   int planner_seen = 0, replies_seen = 0;
   bool planner_ok = true, replies_ok = true;
   std::thread planner([&] {
-    CheckWholeAndMonotone(done, [&]() -> const StreamedTarget& { return stream.ForPlanner(); }, planner_seen,
+    CheckWholeAndMonotone(started, [&]() -> const StreamedTarget& { return stream.ForPlanner(); }, planner_seen,
                           planner_ok);
   });
   std::thread replies([&] {
-    CheckWholeAndMonotone(done, [&]() -> const StreamedTarget& { return stream.ForReplies(); }, replies_seen,
+    CheckWholeAndMonotone(started, [&]() -> const StreamedTarget& { return stream.ForReplies(); }, replies_seen,
                           replies_ok);
   });
+  while (started.load(std::memory_order_acquire) < 2) std::this_thread::yield();  // overlap the readers
   for (int k = 1; k <= kReferences; ++k) {
     const auto m = Constant(k);
     stream.Apply(*m, 0.01 * k, false, 0, 0);
   }
-  done.store(true, std::memory_order_release);
   planner.join();
   replies.join();
   EXPECT_TRUE(planner_ok);
   EXPECT_TRUE(replies_ok);
-  EXPECT_GT(planner_seen + replies_seen, 0);
-  EXPECT_DOUBLE_EQ(stream.ForPlanner().At(0, 0.0), 1e5 + kReferences);  // the newest, once the writer stopped
+  EXPECT_GT(planner_seen, 0);  // each reader ended on the newest target
+  EXPECT_GT(replies_seen, 0);
 }
 
 }  // namespace
