@@ -37,11 +37,15 @@ class Policy {
   uint64_t ready_ns() const { return ready_ns_; }
   int N() const { return N_; }
   void Clear() { N_ = 0; }
+  /// What the caller planned it from besides the state, for its own
+  /// bookkeeping (the MPC: the number of the streamed target it tracked).
+  void SetSourceTag(uint64_t tag) { source_tag_ = tag; }
+  uint64_t source_tag() const { return source_tag_; }
 
  private:
   int N_ = 0, nx_ = 0, nu_ = 0;
   double t0_ = 0, dt_ = 0;
-  uint64_t stamp_ns_ = 0, ready_ns_ = 0;
+  uint64_t stamp_ns_ = 0, ready_ns_ = 0, source_tag_ = 0;
   void ResizeBuffers(int max_n);
   std::vector<Eigen::VectorXd> u_, x_;
   Gains K_;

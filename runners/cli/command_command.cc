@@ -1,4 +1,4 @@
-// `pneuma command --to udp://HOST:PORT --mode pressure|torque (--file targets.csv | --generator step|sine|jump)
+// `pneuma command --to udp://HOST:PORT --mode pressure|torque (--file targets.csv | --generator step|sine|jump|gesture)
 //   [--rate HZ] [--duration S] [--n-act N] [--key-file F] [--low X --high X --period S --p-cc PA --seed N]
 //   [--horizon S] [--dt S] [--summary FILE]`
 // A commander for `pneuma mpc --reference` (docs/reference-channel.md): it
@@ -33,7 +33,7 @@ void RunCommand(CommandOptions& o) {
     throw std::invalid_argument(fmt::format("--mode: expected pressure or torque, got '{}'", o.mode));
   o.run.torque = o.mode == "torque";
   if (o.file.empty() == o.generator.empty())
-    throw std::invalid_argument("give exactly one of --file targets.csv and --generator step|sine|jump");
+    throw std::invalid_argument("give exactly one of --file targets.csv and --generator step|sine|jump|gesture");
   ParseUdpUrl(o.run.to);  // a bad --to fails before anything else
   GuardOutputFile(o.summary, o.force);
   std::unique_ptr<TargetSource> source;
@@ -72,7 +72,7 @@ void AddCommandCommand(CLI::App& app) {
   cmd->add_option("--mode", o->mode, "pressure (Pa per actuator) or torque (N m and p_cc Pa per joint)")
       ->capture_default_str();
   cmd->add_option("--file", o->file, "CSV of t, ch0, ch1, ... (s from the start; Pa, or N m and Pa per joint)");
-  cmd->add_option("--generator", o->generator, "step, sine or jump (instead of --file)");
+  cmd->add_option("--generator", o->generator, "step, sine, jump or gesture (instead of --file)");
   auto* n_act = cmd->add_option("--n-act", o->run.n_act, "The controller's actuators (default: the CSV's channels, else 1)")
                     ->check(CLI::Range(1, 64));
   cmd->add_option("--rate", o->run.rate_hz, "REFERENCEs per second [Hz]")->check(cli::PositiveHz())->capture_default_str();

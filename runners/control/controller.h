@@ -13,6 +13,7 @@ class ReferenceStream;  // runners/control/streamed_reference.h
 struct PlannerStats {
   uint64_t plans = 0, failures = 0, overruns = 0;  ///< overrun: a plan took longer than dt
   uint64_t last_iterations = 0;
+  uint64_t target_change_plans = 0;  ///< of plans: at once on a streamed target change
   double last_plan_s = 0;
 };
 

@@ -130,6 +130,7 @@ double MpcController::PrepareHorizon(const PlantSample& s) {
   if (offset_free || streamed) problem_.SetStartTime(t_plan, inputs_.data());
   else problem_.AdvanceStartTime(t_plan, inputs_.data());
   if (streamed) WriteStreamedReferences(*target);
+  planned_reference_ = streamed ? target->stamp : 0;
   last_x_model_ = x0_;
   prediction_t_ = s.t;
   have_prediction_ = x0_.allFinite();
@@ -170,6 +171,7 @@ bool MpcController::SolveAndPublish(const PlantSample& s, double t_plan, const T
     Policy& slot = policies_.WriteSlot();
     slot.Assign(r, problem_.N, t_plan, problem_.dt, s.received_ns);
     slot.MarkReady(static_cast<uint64_t>(MonoNs()));  // the UDP loop's received_ns clock
+    slot.SetSourceTag(planned_reference_);
     policies_.Publish();
     return true;
   } catch (const std::exception&) {
@@ -193,6 +195,7 @@ ReplyOutcome MpcController::Reply(const PlantSample& s, uint64_t now_ns, double*
       usable = false;  // a policy past its horizon is stale: vent
     }
     out.policy_age_ns = now_ns > policy.stamp_ns() ? now_ns - policy.stamp_ns() : 0;
+    out.reference_stamp = policy.source_tag();
     if (policy.stamp_ns() != last_policy_stamp_) {
       last_policy_stamp_ = policy.stamp_ns();
       out.first_use_of_policy = true;
@@ -280,14 +283,29 @@ void MpcController::StopPlanner() {
 }
 
 void MpcController::PlannerLoop() {
+  uint64_t sample_generation = 0;
+  bool have_sample = false;
   while (running_.load()) {
-    if (!samples_.HasFresh()) {
-      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    if (samples_.HasFresh()) {
+      sample_generation = reset_generation_.load();
+      have_sample = true;
+      Plan(samples_.Read());
       continue;
     }
-    const PlantSample& s = samples_.Read();
-    Plan(s);
+    // A target change: replan at once from the newest sample (of this run),
+    // so the next STATE is answered from a plan that knows it instead of
+    // the one after (docs/reference-channel.md, "Reaction latency").
+    if (have_sample && sample_generation == reset_generation_.load() && TargetChangedSincePlan()) {
+      replans_.fetch_add(1);
+      Plan(samples_.Read());
+      continue;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
+}
+
+bool MpcController::TargetChangedSincePlan() const {
+  return stream_ && stream_->last_change() > planned_reference_;
 }
 
 PlannerStats MpcController::planner_stats() const {
@@ -297,6 +315,7 @@ PlannerStats MpcController::planner_stats() const {
   st.overruns = overruns_.load();
   st.last_iterations = last_iterations_.load();
   st.last_plan_s = last_plan_s_.load();
+  st.target_change_plans = replans_.load();
   return st;
 }
 

@@ -84,6 +84,7 @@ class MpcController final : public Controller {
   void ShiftReferences();
   void WriteStreamedReferences(const StreamedTarget& target);
   void PlannerLoop();
+  bool TargetChangedSincePlan() const;
 
   Problem problem_;
   ReferenceStream* stream_ = nullptr;  // commander's targets (not owned), or none
@@ -95,6 +96,7 @@ class MpcController final : public Controller {
   Trajectory warm_;
   bool have_warm_ = false;
   double warm_t0_ = 0;
+  uint64_t planned_reference_ = 0;  // the streamed target's stamp of the plan being made
   Eigen::VectorXd x0_;
   std::vector<ActuatorInputs> inputs_;
   // Output-disturbance estimate (MPa) and the one-step prediction it uses.
@@ -110,6 +112,7 @@ class MpcController final : public Controller {
   std::thread planner_;
   std::atomic<Fault> fault_{Fault::kNone};
   std::atomic<uint64_t> plans_{0}, failures_{0}, overruns_{0}, last_iterations_{0};
+  std::atomic<uint64_t> replans_{0};  // of plans_: at once on a target change, from the last sample
   std::atomic<double> last_plan_s_{0};
   std::atomic<uint64_t> reset_generation_{0};
   uint64_t planner_generation_ = 0;

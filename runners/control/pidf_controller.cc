@@ -29,6 +29,10 @@ double PidfController::DesiredPressure(int a, double t) const {
     const StreamedTarget& target = stream_->ForReplies();  // Reply and the metrics: the reply thread
     if (target.active()) return target.At(a, t);
   }
+  return ProblemPressure(a, t);
+}
+
+double PidfController::ProblemPressure(int a, double t) const {
   const Problem& p = problem_.separable() ? problem_.blocks[a] : problem_;
   return p.references.empty() ? std::nan("") : p.references[0]->At(t) * 1e6;
 }
@@ -46,6 +50,11 @@ double PidfController::FeedForward(double p_des, double p_c, double p_r) const {
 
 ReplyOutcome PidfController::Reply(const PlantSample& s, uint64_t, double* u) {
   ReplyOutcome out;
+  // One streamed target for every actuator of this reply (a newer one may
+  // be published meanwhile): the commands react to exactly this one.
+  const StreamedTarget* target = stream_ ? &stream_->ForReplies() : nullptr;
+  if (target && !target->active()) target = nullptr;
+  if (target) out.reference_stamp = target->stamp;
   const double dt = started_ ? std::max(1e-6, s.t - last_t_) : 0.0;
   const double alpha = dt > 0 ? dt / (dt + 1.0 / (2 * M_PI * gains_.d_cutoff_hz)) : 0.0;
   for (int a = 0; a < n_act_; ++a) {
@@ -54,7 +63,8 @@ ReplyOutcome PidfController::Reply(const PlantSample& s, uint64_t, double* u) {
       out.flags |= kReplySafe;
       continue;
     }
-    const double p = s.p[a] * 1e-6, p_des = DesiredPressure(a, s.t) * 1e-6;  // MPa
+    const double p_des_pa = target ? target->At(a, s.t) : ProblemPressure(a, s.t);
+    const double p = s.p[a] * 1e-6, p_des = p_des_pa * 1e-6;  // MPa
     const double e = p_des - p;
     if (started_) d_filtered_[a] += alpha * (-(p - last_p_[a]) / dt - d_filtered_[a]);
     last_p_[a] = p;

@@ -38,6 +38,8 @@ class PidfController final : public Controller {
 
  private:
   double FeedForward(double p_des, double p_c, double p_r) const;
+  // The problem's reference of actuator a at t [Pa] (no stream, or not active yet).
+  double ProblemPressure(int a, double t) const;
   Problem problem_;
   ReferenceStream* stream_ = nullptr;  // commander's targets (not owned), or none
   ProblemConfig config_;

@@ -34,6 +34,9 @@ struct ReplyOutcome {
   /// received to policy published: the planner's wait plus its solve).
   uint64_t policy_lag_ns = 0;
   uint64_t policy_first_use_age_ns = 0;  ///< when first_use: now - that policy's sample time
+  /// The streamed target (StreamedTarget::stamp) these commands were
+  /// computed from; 0: none (no stream, or not active yet).
+  uint64_t reference_stamp = 0;
 };
 
 }  // namespace pneuma

@@ -38,6 +38,19 @@ void StreamedTarget::CopyFrom(const StreamedTarget& other) {
             values_.begin());
 }
 
+double StreamedTarget::MaxDifference(double t_start, double dt, int n, const double* points) const {
+  if (knots_ == 0) return 0.0;
+  const double first = t_.front(), last = t_[static_cast<std::size_t>(knots_) - 1];
+  double worst = 0.0;
+  for (int k = 0; k < n; ++k) {
+    const double t = t_start + k * dt;
+    if (t < first || t > last) continue;
+    for (int c = 0; c < channels_; ++c)
+      worst = std::max(worst, std::abs(points[static_cast<std::size_t>(k) * channels_ + c] - At(c, t)));
+  }
+  return worst;
+}
+
 void StreamedTarget::Append(double t, const double* values) {
   t_[static_cast<std::size_t>(knots_)] = t;
   std::copy(values, values + channels_, values_.begin() + static_cast<std::ptrdiff_t>(knots_) * channels_);
@@ -98,17 +111,40 @@ ReferenceStream::ReferenceStream(int n_act, TorqueMapping joint) : n_act_(n_act)
   replies_.ForEach([&](StreamedTarget& t) { t.Resize(n_act); });
 }
 
-void ReferenceStream::Apply(const ReferenceMessage& m, double t_now, bool has_state, double p_r, double p_c) {
+void ReferenceStream::Apply(const ReferenceMessage& m, double t_now, bool has_state, double p_r, double p_c,
+                            std::int64_t wall_ns) {
   if (m.header.n_act != n_act_ || m.n_points < 1 || m.n_points > kMaxReferencePoints) return;  // the channel checked
   ReferencePressures(m, joint_, has_state, p_r, p_c, pressures_.data());
+  const bool change = current_.MaxDifference(m.t_start, m.dt, m.n_points, pressures_.data()) > kTargetChangePa;
+  if (m.mode == kReferenceModeTorque) torque_seen_.store(true, std::memory_order_release);
+  if (change) changes_.fetch_add(1, std::memory_order_acq_rel);
   if (!next_.Splice(current_, t_now - kTargetKeepBehindS, m.t_start, m.dt, m.n_points, pressures_.data()))
     ++prefix_cuts_;
   next_.stamp = ++applied_;
+  // The record before the targets: a reader that sees the new stamp in a
+  // target (through the triple buffers' release) finds its record.
+  RecordSlot& slot = records_[applied_ % kAppliedKept];
+  slot.stamp.store(0, std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_release);
+  slot.wall_ns.store(wall_ns, std::memory_order_relaxed);
+  slot.change.store(change, std::memory_order_relaxed);
+  slot.stamp.store(applied_, std::memory_order_release);
   current_.CopyFrom(next_);
   planner_.WriteSlot().CopyFrom(current_);
   planner_.Publish();
   replies_.WriteSlot().CopyFrom(current_);
   replies_.Publish();
+  if (change) last_change_.store(applied_, std::memory_order_release);  // after the targets: the planner finds it
+}
+
+bool ReferenceStream::Applied(std::uint64_t stamp, AppliedReference* out) const {
+  const RecordSlot& slot = records_[stamp % kAppliedKept];
+  if (slot.stamp.load(std::memory_order_acquire) != stamp) return false;
+  out->stamp = stamp;
+  out->wall_ns = slot.wall_ns.load(std::memory_order_relaxed);
+  out->change = slot.change.load(std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_acquire);
+  return slot.stamp.load(std::memory_order_relaxed) == stamp;  // not overwritten meanwhile
 }
 
 }  // namespace pneuma

@@ -6,6 +6,8 @@
 // to the planner and the reply thread: the writer splices into its own copy
 // and publishes it through lock-free triple buffers, so no reader ever waits
 // and nothing allocates once constructed.
+#include <array>
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -35,6 +37,11 @@ class StreamedTarget {
   double At(int c, double t) const;
   /// Copies another target's knots (same channels); no allocation.
   void CopyFrom(const StreamedTarget& other);
+  /// The largest |points - At| over the n points from t_start (spacing dt,
+  /// point-major) that fall within this target's knots: how far a new
+  /// REFERENCE moves what the controller was told. 0 when none overlaps or
+  /// this target is not active.
+  double MaxDifference(double t_start, double dt, int n, const double* points) const;
 
   // Writer side (ReferenceStream): the new target is `old` for t < t_start
   // (knots from the last one at or before t_keep_from on) and then the
@@ -66,6 +73,19 @@ struct TorqueMapping {
 void ReferencePressures(const ReferenceMessage& m, const TorqueMapping& joint, bool has_state, double p_r,
                         double p_c, double* out);
 
+/// A REFERENCE that moves the target by more than this somewhere the old
+/// target had knots is a target change (an instantaneous change of the
+/// future, not the next window of a smooth one): the reaction latency is
+/// measured from it. The stream's first REFERENCE starts it and is not one. [Pa]
+inline constexpr double kTargetChangePa = 2e3;
+
+/// What the writer recorded of one accepted REFERENCE.
+struct AppliedReference {
+  std::uint64_t stamp = 0;  ///< its number (StreamedTarget::stamp)
+  std::int64_t wall_ns = 0; ///< when it was applied (common/clock.h MonoNs)
+  bool change = false;      ///< a target change (kTargetChangePa)
+};
+
 class ReferenceStream {
  public:
   /// Sizes every buffer once for n_act actuators.
@@ -74,10 +94,23 @@ class ReferenceStream {
 
   /// Writer thread: applies an accepted REFERENCE (t_start already
   /// resolved) at plant time t_now; p_r, p_c from the newest STATE when
-  /// has_state. Publishes the new target to both readers.
-  void Apply(const ReferenceMessage& m, double t_now, bool has_state, double p_r, double p_c);
+  /// has_state. Publishes the new target to both readers; records it
+  /// (Applied) as applied at wall_ns.
+  void Apply(const ReferenceMessage& m, double t_now, bool has_state, double p_r, double p_c,
+             std::int64_t wall_ns = 0);
   std::uint64_t applied() const { return applied_; }
   std::uint64_t prefix_cuts() const { return prefix_cuts_; }
+  /// Any thread: the record of REFERENCE `stamp`, false once it is older
+  /// than the last kAppliedKept (or not applied yet). Lock-free.
+  bool Applied(std::uint64_t stamp, AppliedReference* out) const;
+  /// Any thread: a torque-mode REFERENCE has been applied.
+  bool torque_seen() const { return torque_seen_.load(std::memory_order_acquire); }
+  /// Any thread: how many applied REFERENCEs were target changes.
+  std::uint64_t changes() const { return changes_.load(std::memory_order_acquire); }
+  /// Any thread: the stamp of the newest target change (0: none yet). The
+  /// planner replans at once when it is newer than its plan's target.
+  std::uint64_t last_change() const { return last_change_.load(std::memory_order_acquire); }
+  static constexpr std::size_t kAppliedKept = 256;  ///< 12.8 s of REFERENCEs at 20 Hz
 
   /// The planner thread's view (its only reader): the newest published target.
   const StreamedTarget& ForPlanner() { return planner_.Read(); }
@@ -91,6 +124,16 @@ class ReferenceStream {
   std::vector<double> pressures_;     // writer-owned, one REFERENCE's
   TripleBuffer<StreamedTarget> planner_, replies_;
   std::uint64_t applied_ = 0, prefix_cuts_ = 0;
+  // The ring of records: the stamp is stored last (release) and read first
+  // and last (a seqlock), so a reader never takes a half-written record.
+  struct RecordSlot {
+    std::atomic<std::uint64_t> stamp{0};
+    std::atomic<std::int64_t> wall_ns{0};
+    std::atomic<bool> change{false};
+  };
+  std::array<RecordSlot, kAppliedKept> records_;
+  std::atomic<bool> torque_seen_{false};
+  std::atomic<std::uint64_t> changes_{0}, last_change_{0};
 };
 
 }  // namespace pneuma

@@ -96,6 +96,7 @@ class Generator final : public TargetSource {
       const double k = std::max(0.0, std::floor(t / s_.period));
       return s_.low + (s_.high - s_.low) * Uniform(seed, static_cast<std::uint64_t>(k));
     }
+    if (s_.kind == "gesture") return Gesture(signal, t, now);
     // jump: the regime in force at `now` (not at t) rules the whole window,
     // so the future the controller was told changes at once at each jump.
     const std::uint64_t r = Regime(seed, now);
@@ -103,6 +104,19 @@ class Generator final : public TargetSource {
     const double offset = s_.low + amp + (s_.high - s_.low - 2 * amp) * Uniform(seed ^ 0xA5A5u, r);
     const double phase = 2 * kPi * Uniform(seed ^ 0x5A5Au, r);
     return offset + amp * std::sin(2 * kPi * t / s_.period + phase);
+  }
+  // A hand gesture: every joint moves smoothly (a sine of amplitude
+  // (high - low) / 4 around its own posture, phases spread along the hand
+  // so the fingers move as a wave) and, at instants shared by all joints,
+  // the whole hand takes a new posture: every joint's future changes at once.
+  double Gesture(int signal, double t, double now) const {
+    const int signals = torque_ ? n_act_ / 2 : n_act_;
+    const std::uint64_t r = Regime(s_.seed, now);  // one regime for the whole hand
+    const std::uint64_t joint_seed = s_.seed + static_cast<std::uint64_t>(signal) * 0x9E3779B97F4A7C15ull;
+    const double amp = 0.25 * (s_.high - s_.low);
+    const double posture = s_.low + amp + (s_.high - s_.low - 2 * amp) * Uniform(joint_seed ^ 0xA5A5u, r);
+    const double wave = 2 * kPi * (Uniform(s_.seed ^ 0x5A5Au, r) + static_cast<double>(signal) / signals);
+    return posture + amp * std::sin(2 * kPi * t / s_.period + wave);
   }
   // Index of the regime at time t: exponential gaps of mean `period`.
   std::uint64_t Regime(std::uint64_t seed, double t) const {
@@ -173,8 +187,8 @@ std::unique_ptr<TargetSource> LoadTargetCsv(const std::string& path) {
 }
 
 std::unique_ptr<TargetSource> MakeGenerator(const GeneratorSpec& s, int n_act, bool torque) {
-  if (s.kind != "step" && s.kind != "sine" && s.kind != "jump")
-    throw std::invalid_argument(fmt::format("--generator: expected step, sine or jump, got '{}'", s.kind));
+  if (s.kind != "step" && s.kind != "sine" && s.kind != "jump" && s.kind != "gesture")
+    throw std::invalid_argument(fmt::format("--generator: expected step, sine, jump or gesture, got '{}'", s.kind));
   if (!(std::isfinite(s.period) && s.period > 0))
     throw std::invalid_argument("--period: expected a finite number of seconds > 0");
   if (!(std::isfinite(s.low) && std::isfinite(s.high) && s.low <= s.high))

@@ -35,7 +35,10 @@ std::unique_ptr<TargetSource> LoadTargetCsv(const std::string& path);
 /// Generators: "step" (a new level uniform in [low, high] every period s),
 /// "sine" (between low and high, one cycle per period s) and "jump" (a sine
 /// of amplitude (high - low) / 4 whose offset and phase change at random
-/// instants, mean gap period s: the whole future sequence changes at once).
+/// instants, mean gap period s: the whole future sequence changes at once)
+/// and "gesture" (every channel a sine of that amplitude around its own
+/// level, phases spread across the channels; at random instants shared by
+/// all channels, mean gap period s, every level and the phase change at once).
 /// Torque mode: the generator drives each joint's torque; its p_cc is p_cc.
 struct GeneratorSpec {
   std::string kind = "step";

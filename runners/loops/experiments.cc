@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <algorithm>
 #include <numeric>
 #include <thread>
 
@@ -33,6 +34,11 @@ RigConfig ChamberRig(int n_act, uint64_t seed) {
   rc.seed = seed;
   return rc;
 }
+
+double MeanOf(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+}
+double WorstOf(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
 
 nlohmann::json Line(const std::string& experiment, const std::string& problem, const std::string& controller,
                     const ClosedLoopMetrics& m, const ClosedLoopTrace& tr, double lead_ms) {
@@ -161,7 +167,7 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   const UdpLoopSummary s = RunUdpController(mpc, lo);
   if (ctx.rig) ctx.rig->Terminate();  // the loop ended (its duration, or a signal): the rig ends with it
   nlohmann::json j = UdpExperimentLine("hand", cfg.name, mpc.name(), duration, s);
-  const double mean_rmse = s.rmse_kPa.empty() ? 0 : std::accumulate(s.rmse_kPa.begin(), s.rmse_kPa.end(), 0.0) / s.rmse_kPa.size();
+  const double mean_rmse = MeanOf(s.rmse_kPa);
   fmt::print("hand-40 over UDP, {:.0f} s at 200 Hz: {} STATEs answered, {} late, reply latency p50/p99/max "
              "{:.0f}/{:.0f}/{:.0f} us, policy lag (state to policy ready) p50/p99 {:.1f}/{:.1f} ms, planner overruns {}/{}, mean RMSE {:.2f} kPa\n",
              duration, s.states_answered, s.late_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max, s.lag_ms_p50,
@@ -170,54 +176,88 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   return out;
 }
 
-// The reference channel end to end (docs/reference-channel.md): the MPC on
-// chamber-sine over UDP with --reference, the simulated rig and `pneuma
-// command --generator jump` as separate processes. The tracking metric is
-// against the streamed target (DesiredPressure follows the stream), so the
-// problem's sine plays no part once the first REFERENCE is in.
-std::string Commanded(const ExperimentOptions& o, const std::string& out) {
-  const double duration = o.duration_s > 0 ? o.duration_s : 10.0;
-  const ProblemConfig cfg = ShippedProblemConfig("chamber-sine");
-  MpcController mpc(cfg, MakeSolver(o.solver), MpcSettings{});
-  const std::string commander_summary = (std::filesystem::path(out).parent_path() / "commanded-commander.json").string();
-  struct Ctx {
-    const ExperimentOptions* o;
-    double duration;
-    int listen_port = 0;
-    std::string commander_summary;
-    std::unique_ptr<ChildProcess> rig, commander;
-  } ctx{&o, duration, 0, commander_summary, nullptr, nullptr};
+// The deployable controller end to end (docs/reference-channel.md,
+// "The commanded experiment"): the 40-muscle rig as its own process, a
+// controller on hand-40 with its reference endpoint, and `pneuma command`
+// streaming joint torques and co-contraction for the 20 joints (a hand
+// gesture: smooth moves plus instantaneous changes of the whole future).
+// The tracking metrics are against the streamed target.
+constexpr char kGestureSeed[] = "7";
+
+struct CommandedCtx {
+  const ExperimentOptions* o;
+  double duration;
+  std::string commander_summary;
+  int listen_port = 0;
+  std::unique_ptr<ChildProcess> rig, commander;
+};
+
+void StartRigAndCommander(int reference_port, void* c) {
+  auto& x = *static_cast<CommandedCtx*>(c);
+  const std::string bin = x.o->pneuma_binary;
+  x.rig = std::make_unique<ChildProcess>(std::vector<std::string>{
+      bin, "rig", "--controller", fmt::format("udp://127.0.0.1:{}", x.listen_port), "--n-act", "40", "--mode", "hand",
+      "--rate", "200", "--duration", fmt::format("{}", x.duration), "--quiet"});
+  // Torques within +-0.12 N m (+-88 kPa between a joint's muscles) around
+  // 300 kPa of co-contraction; a new posture every 2 s on average.
+  x.commander = std::make_unique<ChildProcess>(std::vector<std::string>{
+      bin, "command", "--to", fmt::format("udp://127.0.0.1:{}", reference_port), "--mode", "torque", "--n-act", "40",
+      "--generator", "gesture", "--low", "-0.12", "--high", "0.12", "--p-cc", "3e5", "--period", "2", "--seed",
+      kGestureSeed, "--rate", "20", "--duration", fmt::format("{}", x.duration + 2), "--summary", x.commander_summary,
+      "--force"}, ChildOptions{/*stdout_to_null=*/true, x.commander_summary + ".log"});
+}
+
+UdpLoopSummary RunCommanded(Controller& c, const ProblemConfig& cfg, CommandedCtx& ctx) {
   UdpLoopOptions lo;
   lo.listen = "udp://127.0.0.1:0";
   lo.reference = "udp://127.0.0.1:0";
-  lo.duration_s = duration;
+  lo.joint = TorqueMapping{cfg.joint.area, cfg.joint.r_p};
+  lo.duration_s = ctx.duration;
   lo.rate_hz = 1.0 / cfg.dt;
   lo.tick_s = cfg.dt;
   lo.rt_priority = 20;
-  lo.settle_s = 1.0;  // the first REFERENCE arrives within the first 0.1 s; then the step response settles
-  lo.on_bound = [](int port, void* c) { static_cast<Ctx*>(c)->listen_port = port; };
-  lo.on_reference_bound = [](int port, void* c) {
-    auto& x = *static_cast<Ctx*>(c);
-    const std::string bin = x.o->pneuma_binary;
-    x.rig = std::make_unique<ChildProcess>(std::vector<std::string>{
-        bin, "rig", "--controller", fmt::format("udp://127.0.0.1:{}", x.listen_port), "--n-act", "1", "--mode",
-        "chamber", "--rate", fmt::format("{}", 1.0 / ShippedProblemConfig("chamber-sine").dt), "--duration",
-        fmt::format("{}", x.duration), "--quiet"});
-    x.commander = std::make_unique<ChildProcess>(std::vector<std::string>{
-        bin, "command", "--to", fmt::format("udp://127.0.0.1:{}", port), "--generator", "jump", "--low", "1.5e5",
-        "--high", "5.5e5", "--period", "1", "--rate", "20", "--duration", fmt::format("{}", x.duration),
-        "--summary", x.commander_summary, "--force"});
-  };
+  lo.settle_s = 1.0;  // the first REFERENCE arrives within the first 0.1 s; then the hand settles on it
+  lo.on_bound = [](int port, void* x) { static_cast<CommandedCtx*>(x)->listen_port = port; };
+  lo.on_reference_bound = StartRigAndCommander;
   lo.on_bound_ctx = &ctx;
-  const UdpLoopSummary s = RunUdpController(mpc, lo);
+  UdpLoopSummary s = RunUdpController(c, lo);
   if (ctx.rig) ctx.rig->Terminate();
   if (ctx.commander) ctx.commander->Terminate();
-  nlohmann::json j = UdpExperimentLine("commanded", cfg.name, mpc.name(), duration, s);
-  fmt::print("commanded (jump targets at 20 Hz over the reference channel), {:.0f} s: {} STATEs answered, {} late; "
-             "REFERENCEs accepted {}, refused {}; RMSE to the streamed target {:.2f} kPa, max {:.1f} kPa\n",
-             duration, s.states_answered, s.late_replies, s.references_accepted, s.references_refused,
-             s.rmse_kPa.empty() ? 0.0 : s.rmse_kPa[0], s.max_error_kPa.empty() ? 0.0 : s.max_error_kPa[0]);
-  AppendJsonLine(out, j);
+  return s;
+}
+
+std::string Commanded(const ExperimentOptions& o, const std::string& out) {
+  const double duration = o.duration_s > 0 ? o.duration_s : 60.0;
+  const ProblemConfig cfg = ShippedProblemConfig("hand-40");
+  auto solver = MakeSolver(o.solver);
+  solver->Set("threads", "2");
+  MpcController mpc(cfg, std::move(solver), MpcSettings{});
+  PidfController pidf(cfg, PidfGains{});
+  fmt::print("commanded: hand-40 over UDP at 200 Hz, {:.0f} s per controller; `pneuma command --mode torque "
+             "--generator gesture` streams 20 joint torques and co-contractions\n",
+             duration);
+  fmt::print("{:<12} {:>14} {:>14} {:>16} {:>16} {:>12} {:>10} {:>6}\n", "controller", "p RMSE kPa", "p worst kPa",
+             "tau RMSE mNm", "tau worst mNm", "react p50/99", "lag p99", "late");
+  double rmse[2] = {0, 0};
+  int i = 0;
+  for (Controller* c : {static_cast<Controller*>(&mpc), static_cast<Controller*>(&pidf)}) {
+    const std::string label = c == &mpc ? "mpc" : "pidf";
+    const std::string commander_summary =
+        (std::filesystem::path(out).parent_path() / ("commanded-commander-" + label + ".json")).string();
+    CommandedCtx ctx{&o, duration, commander_summary, 0, nullptr, nullptr};
+    const UdpLoopSummary s = RunCommanded(*c, cfg, ctx);
+    const StreamTrackingSummary& st = s.stream;
+    rmse[i++] = MeanOf(s.rmse_kPa);
+    fmt::print("{:<12} {:>14.2f} {:>14.2f} {:>16.2f} {:>16.2f} {:>6.1f}/{:<5.1f} {:>10.2f} {:>6}\n", c->name(),
+               MeanOf(s.rmse_kPa), WorstOf(s.rmse_kPa), 1e3 * MeanOf(st.torque_rmse_Nm),
+               1e3 * WorstOf(st.torque_rmse_Nm), st.reaction_ms_p50, st.reaction_ms_p99, s.lag_ms_p99, s.late_replies);
+    fmt::print("{:<12} {} STATEs answered; REFERENCEs accepted {}, refused {}; {} target changes, {} reacted to\n", "",
+               s.states_answered, s.references_accepted, s.references_refused, st.target_changes, st.changes_reacted);
+    nlohmann::json j = UdpExperimentLine("commanded", cfg.name, c->name(), duration, s);
+    j["commander_summary"] = ctx.commander_summary;
+    AppendJsonLine(out, j);
+  }
+  fmt::print("PIDF/MPC mean pressure RMSE ratio {:.2f}\n", rmse[0] > 0 ? rmse[1] / rmse[0] : 0.0);
   return out;
 }
 

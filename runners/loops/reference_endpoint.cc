@@ -47,7 +47,7 @@ void ReferenceEndpoint::Handle(std::size_t size, PeerAddress from) {
   // Applied before the ACK goes out: an ACK means the planner can see it.
   if (a.verdict == ReferenceVerdict::kAccepted)
     stream_.Apply(channel_.accepted(), run.plant_time, clock_.has_state.load(), clock_.p_r.load(),
-                  clock_.p_c.load());
+                  clock_.p_c.load(), now);  // the reaction latency counts from the datagram's arrival
   if (a.send_ack) Send(EncodeReferenceAck(a.ack, out_.data(), out_.size(), key_), a.to);
   if (a.send_fault) Send(EncodeFault(a.fault, out_.data(), out_.size(), key_), a.to);
 }

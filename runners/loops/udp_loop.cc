@@ -82,6 +82,7 @@ class UdpControllerLoop {
   std::unique_ptr<ReferenceStream> stream_;
   RunClock run_clock_;
   std::unique_ptr<ReferenceEndpoint> reference_;
+  std::unique_ptr<StreamMetrics> stream_metrics_;
   const int n_, nj_;
   const double period_us_;
   UdpLoopSummary summary_;
@@ -142,6 +143,7 @@ void UdpControllerLoop::ReserveRecords() {
   reply_us_.reserve(capacity);
   lag_ms_.reserve(capacity);
   first_use_age_ms_.reserve(capacity);
+  if (stream_) stream_metrics_ = std::make_unique<StreamMetrics>(*stream_, o_.joint, n_, capacity);
   // The ring holds 10 s of rows: the writer drains it every second.
   if (!o_.log_path.empty())
     log_ = std::make_unique<TickLog>(o_.log_path, o_.force, n_, nj_,
@@ -290,6 +292,7 @@ void UdpControllerLoop::Record(const SessionAction& a, const ReplyOutcome& r, ui
     lag_ms_.push_back(r.policy_lag_ns * 1e-6);
     first_use_age_ms_.push_back(r.policy_first_use_age_ns * 1e-6);
   }
+  if (stream_metrics_) stream_metrics_->OnReply(r.reference_stamp, static_cast<int64_t>(NowNs()));
   if (!a.state_advanced) return;
   // What each actuator and joint should be at, evaluated once per tick for
   // the metrics and the log.
@@ -301,6 +304,7 @@ void UdpControllerLoop::Record(const SessionAction& a, const ReplyOutcome& r, ui
       if (!((s.bad_mask >> i) & 1u)) pressure_error_[i].Add((pdes_[i] - s.p[i]) * 1e-3);
     for (int j = 0; j < nj_; ++j)
       if (!((s.bad_mask >> (2 * j)) & 3u)) angle_error_[j].Add(th_des_[j] - th_[j]);  // both muscles make the angle
+    if (stream_metrics_) stream_metrics_->OnTick(s.p.data(), pdes_.data(), s.bad_mask);
   }
   if (!log_) return;
   const PlannerStats ps = c_.planner_stats();
@@ -404,6 +408,8 @@ void UdpControllerLoop::Summarize() {
   s.references_unauthenticated = rc.unauthenticated;
   s.commanders = rc.commanders;
   s.reference_prefix_cuts = stream_->prefix_cuts();
+  s.stream = stream_metrics_->Summarize();
+  s.target_change_plans = ps.target_change_plans;
 }
 
 void UdpControllerLoop::CommitLog() {
@@ -454,6 +460,10 @@ nlohmann::json UdpLoopSummary::ToJson() const {
                       {"busy", references_busy},           {"repeated", references_repeated},
                       {"dropped", references_dropped},     {"unauthenticated", references_unauthenticated},
                       {"commanders", commanders},          {"prefix_cuts", reference_prefix_cuts}};
+  if (reference_enabled) {
+    j["reference"].update(stream.ToJson());
+    j["reference"]["target_change_plans"] = target_change_plans;
+  }
   // What the problem tracks: pressures per actuator, or joint angles.
   if (angle_rmse_rad.empty()) {
     j["rmse_kPa"] = rmse_kPa;

@@ -11,6 +11,7 @@
 
 #include "pneuma/runners/control/controller.h"
 #include "pneuma/runners/control/streamed_reference.h"
+#include "pneuma/runners/loops/stream_metrics.h"
 
 namespace pneuma {
 
@@ -75,6 +76,8 @@ struct UdpLoopSummary {
   bool reference_enabled = false;
   uint64_t references_accepted = 0, references_refused = 0, references_repeated = 0, references_busy = 0;
   uint64_t references_dropped = 0, references_unauthenticated = 0, commanders = 0, reference_prefix_cuts = 0;
+  uint64_t target_change_plans = 0;  ///< plans made at once on a target change (MPC)
+  StreamTrackingSummary stream;  ///< reaction latency, joint torques (ToJson "reference")
   nlohmann::json ToJson() const;
 };
 

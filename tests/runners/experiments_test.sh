@@ -21,15 +21,23 @@ for p in chamber-sine chamber-random chamber-jump hand-2; do
   grep -q "^## Closed loop $p" "$dir/report/report.md"
 done
 ! grep -q "no converged solve" "$dir/report/report.md"
-# The reference channel (docs/reference-channel.md): a commander's jump targets tracked over UDP.
+# The deployable controller (docs/reference-channel.md): hand-40 following a
+# commander's joint torques over the reference channel, MPC then PIDF.
 "$pneuma" experiment commanded --duration 2 --out "$dir" >"$dir/table3.txt"
 cat "$dir/table3.txt"
-grep -q "RMSE to the streamed target" "$dir/table3.txt"
+grep -q "PIDF/MPC mean pressure RMSE ratio" "$dir/table3.txt"
 /usr/bin/python3 - "$dir" <<'PY'
 import json, sys
-line = json.loads(open(sys.argv[1] + "/commanded.jsonl").readline())
-cmd = json.load(open(sys.argv[1] + "/commanded-commander.json"))
-assert line["reference"]["accepted"] > 10 and line["reference"]["refused"] == 0, line["reference"]
-assert cmd["acked"] > 10 and cmd["faults"]["4"] == 0, cmd
+lines = [json.loads(l) for l in open(sys.argv[1] + "/commanded.jsonl")]
+assert [l["solver"] for l in lines] == ["mpc/boxddp", "pidf"], [l["solver"] for l in lines]
+for line in lines:
+    ref = line["reference"]
+    assert ref["accepted"] > 10 and ref["refused"] == 0, ref
+    assert len(line["rmse_kPa"]) == 40 and len(ref["torque_rmse_Nm"]) == 20, line
+    assert ref["target_changes"] >= ref["changes_reacted"], ref
+    assert all(0 <= x < 0.5 for x in ref["torque_rmse_Nm"]), ref["torque_rmse_Nm"]
+for label in ("mpc", "pidf"):
+    cmd = json.load(open(sys.argv[1] + "/commanded-commander-" + label + ".json"))
+    assert cmd["acked"] > 10 and cmd["faults"]["4"] == 0, cmd
 PY
-echo "experiments: 12 closed-loop figures in the report; commanded: the streamed targets acknowledged"
+echo "experiments: 12 closed-loop figures in the report; commanded: MPC and PIDF followed the streamed joint torques"

@@ -6,8 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <memory>
+#include <thread>
 
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/control/mpc_controller.h"
@@ -141,6 +143,66 @@ TEST(StreamedReference, PidfTracksTheStream) {
   stream.Apply(*Points(1, 0.0, 1.0, {1.2e5}), 0.0, true, 1e5, 6.2e5);
   c.Reply(Sample(0.01, 2e5), 0, u_high);
   EXPECT_GT(u_low[0], u_high[0]);  // a higher target opens the valve further
+}
+
+// A target change is a REFERENCE that moves what the controller was told
+// by more than kTargetChangePa; the next window of the same future is not.
+TEST(StreamedReference, RecordsWhichReferencesChangeTheTarget) {
+  ReferenceStream stream(1, TorqueMapping{});
+  stream.Apply(*Points(1, 0.0, 0.1, {2e5, 2e5, 2e5}), 0.0, false, 0, 0, 1000);  // the first: starts the stream
+  stream.Apply(*Points(1, 0.1, 0.1, {2e5, 2e5, 2e5}), 0.1, false, 0, 0, 2000);  // the same future
+  stream.Apply(*Points(1, 0.2, 0.1, {2e5 + 0.5 * kTargetChangePa, 2e5}), 0.2, false, 0, 0, 3000);
+  stream.Apply(*Points(1, 0.3, 0.1, {4e5, 4e5}), 0.3, false, 0, 0, 4000);  // a jump
+  stream.Apply(*Points(1, 0.9, 0.1, {1e5}), 0.4, false, 0, 0, 5000);       // beyond the old knots: no overlap
+  AppliedReference r;
+  const bool want[] = {false, false, false, true, false};
+  for (int k = 1; k <= 5; ++k) {
+    ASSERT_TRUE(stream.Applied(k, &r)) << k;
+    EXPECT_EQ(r.stamp, static_cast<std::uint64_t>(k));
+    EXPECT_EQ(r.wall_ns, 1000 * k);
+    EXPECT_EQ(r.change, want[k - 1]) << k;
+  }
+  EXPECT_EQ(stream.changes(), 1u);
+  EXPECT_EQ(stream.last_change(), 4u);
+  EXPECT_FALSE(stream.Applied(6, &r));  // not applied yet
+  for (int k = 0; k < static_cast<int>(ReferenceStream::kAppliedKept); ++k)
+    stream.Apply(*Points(1, 0.0, 0.1, {1e5}), 0.0, false, 0, 0, 0);
+  EXPECT_FALSE(stream.Applied(4, &r));  // overwritten in the ring
+  EXPECT_FALSE(stream.torque_seen());
+}
+
+// The MPC's planner replans at once on a target change, from the last
+// sample, without waiting for the next one; its commands then carry the
+// new target's stamp, as the PIDF's do from the next reply.
+TEST(StreamedReference, MpcReplansAtOnceOnATargetChange) {
+  const ProblemConfig cfg = ShippedProblemConfig("chamber-sine");
+  MpcController c(cfg, MakeSolver("boxddp"), MpcSettings{});
+  ReferenceStream stream(1, TorqueMapping{});
+  c.UseStream(&stream);
+  stream.Apply(*Points(1, 0.0, 0.1, {2e5, 2e5, 2e5, 2e5, 2e5, 2e5, 2e5}), 0.0, true, 1e5, 6.2e5, 0);
+  c.StartPlanner();
+  PlantSample s = Sample(0.1, 2e5);
+  s.answered = true;
+  s.u_answered[0] = 0.0;
+  c.Offer(s);
+  auto wait_for = [&](auto done) {
+    for (int i = 0; i < 20000 && !done(); ++i) std::this_thread::sleep_for(std::chrono::microseconds(500));
+    return done();
+  };
+  ASSERT_TRUE(wait_for([&] { return c.planner_stats().plans >= 1; }));
+  double u[kMaxActuators];
+  EXPECT_EQ(c.Reply(Sample(0.105, 2e5), 0, u).reference_stamp, 1u);
+  stream.Apply(*Points(1, 0.1, 0.1, {5e5, 5e5, 5e5, 5e5, 5e5}), 0.1, true, 1e5, 6.2e5, 0);  // a jump, no new sample
+  ASSERT_TRUE(wait_for([&] { return c.planner_stats().target_change_plans >= 1; }));
+  ASSERT_TRUE(wait_for([&] { return c.planner_stats().plans >= 2; }));
+  const ReplyOutcome r = c.Reply(Sample(0.105, 2e5), 0, u);
+  c.StopPlanner();
+  EXPECT_EQ(r.reference_stamp, 2u);
+  EXPECT_EQ(c.planner_stats().target_change_plans, 1u);  // once: the plan knows the change
+  EXPECT_GT(u[0], 0.0);  // 500 kPa from 200: the valve opens at once
+  PidfController pidf(cfg, PidfGains{});
+  pidf.UseStream(&stream);
+  EXPECT_EQ(pidf.Reply(Sample(0.105, 2e5), 0, u).reference_stamp, 2u);
 }
 
 TEST(StreamedReference, JointProblemIsRefused) {

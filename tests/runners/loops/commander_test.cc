@@ -51,7 +51,7 @@ TEST(Generators, StayInRangeAndJumpChangesTheWholeFuture) {
   g.low = 2e5;
   g.high = 5e5;
   g.period = 0.5;
-  for (const char* kind : {"step", "sine", "jump"}) {
+  for (const char* kind : {"step", "sine", "jump", "gesture"}) {
     g.kind = kind;
     const auto s = MakeGenerator(g, 2, false);
     for (double t = 0; t < 5; t += 0.013) {
@@ -77,6 +77,39 @@ TEST(Generators, StayInRangeAndJumpChangesTheWholeFuture) {
   g.kind = "step";
   g.high = 3e6;
   EXPECT_THROW(MakeGenerator(g, 1, false), std::invalid_argument);
+}
+
+// gesture: every channel's future changes at the same instants (one
+// regime for the whole hand), smooth in between, channels out of phase.
+TEST(Generators, GestureChangesEveryChannelsFutureAtOnce) {
+  GeneratorSpec g;
+  g.kind = "gesture";
+  g.low = -0.1;
+  g.high = 0.1;
+  g.period = 0.5;
+  const int joints = 4;
+  const auto s = MakeGenerator(g, 2 * joints, true);
+  int instants = 0;
+  for (double now = 0; now < 5; now += 0.01) {
+    double a[2 * joints], b[2 * joints];
+    s->At(now + 0.2, now, a);
+    s->At(now + 0.2, now + 0.01, b);
+    int changed = 0;
+    for (int j = 0; j < joints; ++j) changed += a[2 * j] != b[2 * j];
+    EXPECT_TRUE(changed == 0 || changed == joints) << "at " << now << ": " << changed << " of " << joints;
+    instants += changed == joints;
+  }
+  EXPECT_GT(instants, 3);  // about 10 expected (mean gap 0.5 s over 5 s)
+  double v[2 * joints];
+  s->At(1.0, 1.0, v);
+  EXPECT_NE(v[0], v[2]);  // joints are not in lockstep
+  EXPECT_EQ(v[1], g.p_cc);
+  // Within one regime the motion is smooth: a 1 ms step moves it by at most
+  // amplitude x 2 pi / period x 1 ms.
+  double x0[2 * joints], x1[2 * joints];
+  s->At(2.000, 2.0, x0);
+  s->At(2.001, 2.0, x1);
+  for (int j = 0; j < joints; ++j) EXPECT_LE(std::abs(x1[2 * j] - x0[2 * j]), 0.05 * 2 * 3.1416 / 0.5 * 1e-3 + 1e-12);
 }
 
 TEST(Generators, TorqueModeFillsEachJointsCoContraction) {
