@@ -4,6 +4,7 @@
 // Non-finite errors (no reference, bad data) are skipped.
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace pneuma {
 
@@ -18,5 +19,27 @@ struct TrackingError {
   }
   double Rmse() const { return count ? std::sqrt(sum_sq / count) : 0.0; }
 };
+
+/// The mean and the worst of per-actuator (or per-joint) figures, as the
+/// summaries print them; both 0 when there are none.
+struct MeanAndWorst {
+  double mean = 0, worst = 0;
+};
+inline MeanAndWorst OverChannels(const std::vector<double>& per_channel) {
+  MeanAndWorst m;
+  if (per_channel.empty()) return m;
+  for (double e : per_channel) {
+    m.mean += e;
+    m.worst = std::max(m.worst, e);
+  }
+  m.mean /= static_cast<double>(per_channel.size());
+  return m;
+}
+inline MeanAndWorst OverChannels(const std::vector<TrackingError>& errors) {
+  std::vector<double> rmse;  // off the hot path: status lines and summaries
+  rmse.reserve(errors.size());
+  for (const TrackingError& e : errors) rmse.push_back(e.Rmse());
+  return OverChannels(rmse);
+}
 
 }  // namespace pneuma

@@ -111,7 +111,7 @@ asan_test() {
 # itself runs in the ASan stage.
 tsan_targets=(test_runners_control test_runners_loops test_runners_studies test_solvers
               test_hardware_protocol test_hardware_sim test_hardware_rig test_hardware_relay)
-tsan_regex='^(TickLog|ReferenceStreamThreads|MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
+tsan_regex='^(TickLog|ReferenceStreamThreads|StreamMetrics|MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^StreamedReference\.MpcReplansAtOnceOnATargetChange$|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
 tsan_build() {
   cmake -S . -B build-tsan "${common[@]}" -DPNEUMA_TSAN=ON >/dev/null || return 1
   cmake --build build-tsan -j"$jobs" --target "${tsan_targets[@]}"

@@ -21,6 +21,7 @@
 #include "pneuma/common/signals.h"
 #include "pneuma/hardware/protocol/udp.h"
 #include "pneuma/problems/problem_file.h"
+#include "pneuma/common/tracking_error.h"
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
@@ -120,13 +121,9 @@ void PrintTracking(const UdpLoopSummary& s) {
   const bool joint = !s.angle_rmse_rad.empty();
   const std::vector<double>& rmse = joint ? s.angle_rmse_rad : s.rmse_kPa;
   if (rmse.empty()) return;
-  double sum = 0, worst = 0;
-  for (double e : rmse) {
-    sum += e;
-    worst = std::max(worst, e);
-  }
-  fmt::print(stderr, "mpc: tracking RMSE {:.4g} {} (mean over {} {}; worst {:.4g})\n", sum / rmse.size(),
-             joint ? "rad" : "kPa", rmse.size(), joint ? "joints" : "actuators", worst);
+  const MeanAndWorst m = OverChannels(rmse);
+  fmt::print(stderr, "mpc: tracking RMSE {:.4g} {} (mean over {} {}; worst {:.4g})\n", m.mean,
+             joint ? "rad" : "kPa", rmse.size(), joint ? "joints" : "actuators", m.worst);
 }
 
 void RunMpc(const MpcOptions& o) {

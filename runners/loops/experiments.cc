@@ -8,11 +8,10 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <algorithm>
-#include <numeric>
 #include <thread>
 
 #include "pneuma/common/child_process.h"
+#include "pneuma/common/tracking_error.h"
 #include "pneuma/hardware/sim/rig_config.h"
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/studies/machine_info.h"
@@ -35,10 +34,6 @@ RigConfig ChamberRig(int n_act, uint64_t seed) {
   return rc;
 }
 
-double MeanOf(const std::vector<double>& v) {
-  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
-}
-double WorstOf(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
 
 nlohmann::json Line(const std::string& experiment, const std::string& problem, const std::string& controller,
                     const ClosedLoopMetrics& m, const ClosedLoopTrace& tr, double lead_ms) {
@@ -167,7 +162,7 @@ std::string Hand(const ExperimentOptions& o, const std::string& out) {
   const UdpLoopSummary s = RunUdpController(mpc, lo);
   if (ctx.rig) ctx.rig->Terminate();  // the loop ended (its duration, or a signal): the rig ends with it
   nlohmann::json j = UdpExperimentLine("hand", cfg.name, mpc.name(), duration, s);
-  const double mean_rmse = MeanOf(s.rmse_kPa);
+  const double mean_rmse = OverChannels(s.rmse_kPa).mean;
   fmt::print("hand-40 over UDP, {:.0f} s at 200 Hz: {} STATEs answered, {} late, reply latency p50/p99/max "
              "{:.0f}/{:.0f}/{:.0f} us, policy lag (state to policy ready) p50/p99 {:.1f}/{:.1f} ms, planner overruns {}/{}, mean RMSE {:.2f} kPa\n",
              duration, s.states_answered, s.late_replies, s.reply_us_p50, s.reply_us_p99, s.reply_us_max, s.lag_ms_p50,
@@ -247,10 +242,10 @@ std::string Commanded(const ExperimentOptions& o, const std::string& out) {
     CommandedCtx ctx{&o, duration, commander_summary, 0, nullptr, nullptr};
     const UdpLoopSummary s = RunCommanded(*c, cfg, ctx);
     const StreamTrackingSummary& st = s.stream;
-    rmse[i++] = MeanOf(s.rmse_kPa);
-    fmt::print("{:<12} {:>14.2f} {:>14.2f} {:>16.2f} {:>16.2f} {:>6.1f}/{:<5.1f} {:>10.2f} {:>6}\n", c->name(),
-               MeanOf(s.rmse_kPa), WorstOf(s.rmse_kPa), 1e3 * MeanOf(st.torque_rmse_Nm),
-               1e3 * WorstOf(st.torque_rmse_Nm), st.reaction_ms_p50, st.reaction_ms_p99, s.lag_ms_p99, s.late_replies);
+    const MeanAndWorst p = OverChannels(s.rmse_kPa), tau = OverChannels(st.torque_rmse_Nm);
+    rmse[i++] = p.mean;
+    fmt::print("{:<12} {:>14.2f} {:>14.2f} {:>16.2f} {:>16.2f} {:>6.1f}/{:<5.1f} {:>10.2f} {:>6}\n", c->name(), p.mean,
+               p.worst, 1e3 * tau.mean, 1e3 * tau.worst, st.reaction_ms_p50, st.reaction_ms_p99, s.lag_ms_p99, s.late_replies);
     fmt::print("{:<12} {} STATEs answered; REFERENCEs accepted {}, refused {}; {} target changes, {} reacted to\n", "",
                s.states_answered, s.references_accepted, s.references_refused, st.target_changes, st.changes_reacted);
     nlohmann::json j = UdpExperimentLine("commanded", cfg.name, c->name(), duration, s);

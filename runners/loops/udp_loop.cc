@@ -189,10 +189,7 @@ UdpLoopSummary UdpControllerLoop::Run() {
 // tracking error so far (mean RMSE over actuators, or over joints in rad).
 void UdpControllerLoop::PrintStatus(uint64_t now) {
   if (!status_.Due(static_cast<int64_t>(now))) return;
-  const std::vector<TrackingError>& errors = nj_ > 0 ? angle_error_ : pressure_error_;
-  double rmse = 0;
-  for (const TrackingError& e : errors) rmse += e.Rmse();
-  if (!errors.empty()) rmse /= static_cast<double>(errors.size());
+  const double rmse = OverChannels(nj_ > 0 ? angle_error_ : pressure_error_).mean;
   if (o_.duration_s > 0)
     fmt::print(stderr, "mpc: t {:.1f} of {:g} s, ", session_.plant_time(), o_.duration_s);
   else

@@ -22,10 +22,13 @@
 #   0.7 T ... T          no faults: tracking must recover
 # then, ~5 s: an authenticated run (--key-file on both ends, PIDF) while an
 # unauthenticated sender is ignored, and a controller restart on the same
-# port that the rig picks up by itself (reconnect). A commander (`pneuma
-# command --key-file`) streams targets on the reference channel meanwhile
+# port that the rig picks up by itself (reconnect). Commanders (`pneuma
+# command --key-file`) stream targets on the reference channel meanwhile
 # (docs/reference-channel.md): an unauthenticated commander is never
-# answered, and the restarted controller takes the stream up again.
+# answered; a commander is killed and a new one, mixing bad REFERENCEs
+# (NaN, out of range, dt = 0) into good ones, waits out the lease and is
+# served, its bad ones refused (FAULT 4); the restarted controller takes the
+# stream up again.
 #
 # Asserted: the controller never crashes (clean exit on SIGTERM); every valid
 # STATE it received answered (relay's view) and <= 2 % later than the tick
@@ -178,12 +181,15 @@ KEYED=(--listen "udp://127.0.0.1:$AUTH_PORT" --problem "$DIR/hand4.yaml" --contr
 AUTH1=$!
 PIDS+=("$AUTH1")
 sleep 0.3
-"$PNEUMA" rig --controller "udp://127.0.0.1:$AUTH_PORT" --n-act 4 --mode chamber --rate 200 --duration 5 \
+"$PNEUMA" rig --controller "udp://127.0.0.1:$AUTH_PORT" --n-act 4 --mode chamber --rate 200 --duration 9 \
   --key-file "$DIR/link.key" --summary "$DIR/auth_rig.json" 2>"$DIR/auth_rig.err" &
 AUTH_RIG=$!
 PIDS+=("$AUTH_RIG")
-"$PNEUMA" command --to "udp://127.0.0.1:$REF_PORT" --n-act 4 --generator step --low 2e5 --high 5e5 --period 0.5 \
-  --rate 20 --duration 4.5 --key-file "$DIR/link.key" --summary "$DIR/commander.json" >/dev/null 2>"$DIR/commander.err" &
+commander() {  # commander DURATION SUMMARY: the keyed `pneuma command` (exec: $! is its pid), steps on 4 channels
+  exec "$PNEUMA" command --to "udp://127.0.0.1:$REF_PORT" --n-act 4 --generator step --low 2e5 --high 5e5 --period 0.5 \
+    --rate 20 --duration "$1" --key-file "$DIR/link.key" --summary "$2" >/dev/null 2>"$2.err"
+}
+commander 30 "$DIR/commander_killed.json" &
 COMMANDER=$!
 PIDS+=("$COMMANDER")
 sleep 0.2
@@ -204,6 +210,51 @@ with wire.Commander(f"udp://127.0.0.1:{sys.argv[2]}", n_act=4, timeout=0.02) as 
 json.dump(got, open(sys.argv[3], "w"))
 PY
 stranger "$AUTH_PORT" "$DIR/auth_stranger.json"
+# A commander restart: the first one dies (SIGKILL, no goodbye) and a new
+# keyed one streams a mix of good and bad REFERENCEs (every third bad: NaN,
+# 3 MPa, a negative pressure, dt = 0) for 2.5 s. Until the dead one's lease
+# lapses (1 s) everything is FAULT 5; then the good ones are acknowledged
+# and the bad ones refused with a FAULT 4 reason, never applied.
+kill -KILL "$COMMANDER"
+wait "$COMMANDER" 2>/dev/null || true
+/usr/bin/python3 - "$SRC/runners/python/pneuma/wire.py" "$REF_PORT" "$DIR/link.key" "$DIR/bad_commander.json" <<'PY'
+import importlib.util, json, math, sys, time
+spec = importlib.util.spec_from_file_location("wire", sys.argv[1])
+wire = importlib.util.module_from_spec(spec); sys.modules["wire"] = wire; spec.loader.exec_module(wire)
+bad = [([math.nan] * 4, 0.01), ([3e6] * 4, 0.01), ([-1e5] * 4, 0.01), ([3e5] * 8, 0.0)]
+got = {"busy": 0, "good_sent": 0, "good_acked": 0, "bad_sent_after_lease": 0, "bad_refused": 0, "bad_acked": 0,
+       "other": 0, "reasons": []}
+leased = False
+t_end = time.time() + 2.5
+with wire.Commander(f"udp://127.0.0.1:{sys.argv[2]}", n_act=4, key_file=sys.argv[3], timeout=0.5) as c:
+    i = 0
+    while time.time() < t_end:
+        is_bad = leased and i % 3 == 2
+        values, dt = bad[(i // 3) % len(bad)] if is_bad else ([3e5 + 1e4 * (i % 5)] * 4, 0.01)
+        got["bad_sent_after_lease" if is_bad else "good_sent"] += 1
+        try:
+            c.send_pressure(values, dt=dt)
+            got["bad_acked" if is_bad else "good_acked"] += 1
+            leased = True
+        except wire.CommanderError as e:
+            if e.fault.code == 5:
+                got["busy"] += 1
+            elif e.fault.code == 4 and is_bad:
+                got["bad_refused"] += 1
+                if e.fault.reason not in got["reasons"]: got["reasons"].append(e.fault.reason)
+            else:
+                got["other"] += 1
+        except TimeoutError:
+            got["other"] += 1
+        i += 1
+        time.sleep(0.05)
+json.dump(got, open(sys.argv[4], "w"))
+PY
+sleep 1.2  # the bad commander's lease lapses
+commander 3 "$DIR/commander.json" &
+COMMANDER=$!
+PIDS+=("$COMMANDER")
+sleep 0.8
 kill -TERM "$AUTH1"
 wait "$AUTH1" || { echo "FAIL: the keyed controller exited non-zero"; cat "$DIR/auth1.err"; exit 1; }
 "$PNEUMA" mpc "${KEYED[@]}" --summary "$DIR/auth2.json" >/dev/null 2>"$DIR/auth2.err" &
@@ -214,7 +265,7 @@ wait "$AUTH_RIG" || rc=$?
 [[ $rc == 0 ]] || { echo "FAIL: the keyed rig exited $rc"; cat "$DIR/auth_rig.err"; exit 1; }
 rc=0
 wait "$COMMANDER" || rc=$?
-[[ $rc == 0 ]] || { echo "FAIL: the commander exited $rc"; cat "$DIR/commander.err"; exit 1; }
+[[ $rc == 0 ]] || { echo "FAIL: the commander exited $rc"; cat "$DIR/commander.json.err"; exit 1; }
 kill -TERM "$AUTH2"
 wait "$AUTH2" || { echo "FAIL: the restarted keyed controller exited non-zero"; cat "$DIR/auth2.err"; exit 1; }
 echo "soak: authenticated run with a controller restart done, $(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN{printf "%.1f", n-s}') s wall"
@@ -393,6 +444,15 @@ check(commander["acked"] >= 20 and commander["faults"]["4"] == 0 and commander["
       "the keyed commander's REFERENCEs acknowledged, none refused")
 check(ref1["accepted"] > 0 and ref2["accepted"] > 0 and commander["faults"]["6"] >= 1,
       "the restarted controller took the stream up again (FAULT 6 from the first)")
+bad_cmd = json.load(open(f"{d}/bad_commander.json"))
+print(f"commander restart: the dead commander's lease held {bad_cmd['busy']} REFERENCEs off (FAULT 5); then good "
+      f"{bad_cmd['good_acked']} acknowledged, bad {bad_cmd['bad_refused']} of {bad_cmd['bad_sent_after_lease']} refused "
+      f"(FAULT 4: {'; '.join(bad_cmd['reasons'])}), bad acknowledged {bad_cmd['bad_acked']}, other {bad_cmd['other']}")
+check(bad_cmd["busy"] >= 1 and bad_cmd["good_acked"] >= 10, "after a commander restart the new commander waits out the lease, then is served")
+check(bad_cmd["bad_sent_after_lease"] >= 5 and bad_cmd["bad_refused"] == bad_cmd["bad_sent_after_lease"]
+      and bad_cmd["bad_acked"] == 0 and bad_cmd["other"] == 0 and len(bad_cmd["reasons"]) >= 3,
+      "every bad REFERENCE refused with a FAULT 4 reason, none applied, the good ones between them acknowledged")
+check(ref1["refused"] >= bad_cmd["bad_refused"], "the controller counted the refused REFERENCEs")
 check(unkeyed["answered"] == 0 and ref1["unauthenticated"] + ref2["unauthenticated"] >= unkeyed["sent"],
       "an unauthenticated commander is dropped, counted and never answered")
 if failures:
