@@ -132,12 +132,18 @@ nlohmann::json UdpExperimentLine(const std::string& experiment, const std::strin
   return j;
 }
 
+// The hand's MPC as the experiments run it: the 40 blocks on 2 planner threads.
+std::unique_ptr<MpcController> HandMpc(const ExperimentOptions& o, const ProblemConfig& cfg) {
+  auto solver = MakeSolver(o.solver);
+  solver->Set("threads", "2");
+  return std::make_unique<MpcController>(cfg, std::move(solver), MpcSettings{});
+}
+
 std::string Hand(const ExperimentOptions& o, const std::string& out) {
   const double duration = o.duration_s > 0 ? o.duration_s : 60.0;
   const ProblemConfig cfg = ShippedProblemConfig("hand-40");
-  auto solver = MakeSolver(o.solver);
-  solver->Set("threads", "2");
-  MpcController mpc(cfg, std::move(solver), MpcSettings{});
+  const auto hand_mpc = HandMpc(o, cfg);
+  MpcController& mpc = *hand_mpc;
   // The rig, a separate process, is started once the controller is bound,
   // from this (the main) thread: it dies with pneuma, even on SIGKILL
   // (common/child_process.h), and ends with the loop.
@@ -224,9 +230,8 @@ UdpLoopSummary RunCommanded(Controller& c, const ProblemConfig& cfg, CommandedCt
 std::string Commanded(const ExperimentOptions& o, const std::string& out) {
   const double duration = o.duration_s > 0 ? o.duration_s : 60.0;
   const ProblemConfig cfg = ShippedProblemConfig("hand-40");
-  auto solver = MakeSolver(o.solver);
-  solver->Set("threads", "2");
-  MpcController mpc(cfg, std::move(solver), MpcSettings{});
+  const auto hand_mpc = HandMpc(o, cfg);
+  MpcController& mpc = *hand_mpc;
   PidfController pidf(cfg, PidfGains{});
   fmt::print("commanded: hand-40 over UDP at 200 Hz, {:.0f} s per controller; `pneuma command --mode torque "
              "--generator gesture` streams 20 joint torques and co-contractions\n",
