@@ -102,7 +102,9 @@ asan_test() {
 # hands over, the block pool (threads=2, DDP and Ipopt), compare's entry
 # workers (--jobs 2), the rig/driver threads of the hardware, relay and
 # excitation tests, the in-process UDP controller loop, the mpc log's writer
-# (TickLog) and the reference stream's hand-over (ReferenceStreamThreads). Only the three
+# (TickLog), the reference stream's hand-over (ReferenceStreamThreads), its
+# change records (StreamMetrics) and the planner's replan on a target change
+# (StreamedReference.MpcReplansAtOnceOnATargetChange). Only the three
 # test binaries that hold them are built (no CLI: none of these spawns it).
 # Not here: MpcUdp.* (`pneuma mpc` + `pneuma rig` as processes at 200 Hz real
 # time): under TSan's 5-15x slowdown its deadline counts measure the
