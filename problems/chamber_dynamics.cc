@@ -81,6 +81,7 @@ class ChamberMap : public Dynamics {
 class ParametricChamber final : public ChamberMap<ParametricChamber> {
  public:
   explicit ParametricChamber(const ParametricParams& c) : c_(c) {}
+  ParametricParams& swappable() const { return c_; }  // SwappableParametricParams
   template <class T>
   T PressureAt(const T& p, const T& u, const StageView& s) const {
     const ActuatorInputs& in = s.exo[0];
@@ -104,7 +105,9 @@ class ParametricChamber final : public ChamberMap<ParametricChamber> {
   }
 
  private:
-  ParametricParams c_;
+  // mutable: the planner that owns the problem swaps the constants between
+  // solves (SwappableParametricParams); solvers see them as const.
+  mutable ParametricParams c_;
 };
 
 class ThinPlateRk4 final : public ChamberMap<ThinPlateRk4> {
@@ -301,6 +304,11 @@ class LinearDynamics final : public Dynamics {
 
 std::shared_ptr<const Dynamics> MakeParametricChamberDynamics(const ParametricParams& params) {
   return std::make_shared<ParametricChamber>(params);
+}
+
+ParametricParams* SwappableParametricParams(const Dynamics& d) {
+  const auto* chamber = dynamic_cast<const ParametricChamber*>(&d);
+  return chamber ? &chamber->swappable() : nullptr;
 }
 
 std::shared_ptr<const Dynamics> MakeThinPlateChamberDynamics(const ThinPlateParams& params,

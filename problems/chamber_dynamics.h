@@ -13,6 +13,13 @@ namespace pneuma {
 /// Parametric chamber, exact zero-order-hold step. nx = 2, nu = 1, one actuator input.
 std::shared_ptr<const Dynamics> MakeParametricChamberDynamics(const ParametricParams& params);
 
+/// The constants the dynamics of MakeParametricChamberDynamics read, for a
+/// planner that swaps them between its updates (online adaptation,
+/// docs/adaptation.md); nullptr for any other model. The dynamics stay const
+/// to the solvers: only the thread that solves with d may write them, and
+/// only between solves (a plain copy of nine doubles, no allocation).
+ParametricParams* SwappableParametricParams(const Dynamics& d);
+
 enum class Integrator { kRk4, kCvodes };
 
 struct IntegratorSettings {

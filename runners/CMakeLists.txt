@@ -4,6 +4,7 @@ set(pneuma_data_definitions PNEUMA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PNEUMA_INSTALL_DATADIR="${CMAKE_INSTALL_FULL_DATADIR}/pneuma")
 add_subdirectory(control)
 add_subdirectory(sysid)
+add_subdirectory(adapt)
 add_subdirectory(studies)
 add_subdirectory(loops)
 add_subdirectory(bench)

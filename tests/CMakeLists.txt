@@ -32,6 +32,7 @@ pneuma_test_folder(hardware/rig pneuma_rig_app)
 pneuma_test_folder(hardware/relay pneuma_relay pneuma_sim)
 pneuma_test_folder(runners/control pneuma_control)
 pneuma_test_folder(runners/sysid pneuma_sysid pneuma_loops pneuma_rig_app)
+pneuma_test_folder(runners/adapt pneuma_adapt)
 pneuma_test_folder(runners/studies pneuma_studies)
 pneuma_test_folder(runners/loops pneuma_loops pneuma_rig_app)
 # tests/fuzz/corpus through the fuzz targets (pneuma_fuzz_targets: tests/fuzz/CMakeLists.txt).

@@ -8,6 +8,7 @@
 #include "fmt/format.h"
 #include "pneuma/common/latency_stats.h"
 #include "pneuma/problems/build_problem.h"
+#include "pneuma/problems/chamber_dynamics.h"
 
 namespace pneuma {
 namespace {
@@ -41,6 +42,12 @@ MpcController::MpcController(const ProblemConfig& config, std::unique_ptr<Solver
   u_answered_.setZero(problem_.nu());
   x_ahead_.setZero(problem_.nx());
   predict_data_ = problem_.dynamics->CreateData();
+  for (int a = 0; a < n_act_; ++a) {
+    const Dynamics* d = problem_.separable() ? problem_.blocks[a].dynamics.get()
+                        : n_act_ == 1           ? problem_.dynamics.get()
+                                                : nullptr;
+    swappable_[a] = d ? SwappableParametricParams(*d) : nullptr;
+  }
   if (!(settings_.disturbance_gain >= 0 && settings_.disturbance_gain <= 1))
     throw std::invalid_argument("disturbance gain: expected a value in [0, 1]");
   if (settings_.disturbance_gain > 0 && state_map_->n_joints() > 0)
@@ -68,6 +75,7 @@ void MpcController::PlanNow(const PlantSample& s) { Plan(s); }
 void MpcController::Plan(const PlantSample& s) {
   const double start = Seconds();
   DropStateAfterReset();
+  TakeAdaptedConstants();
   UpdateDisturbanceEstimate(s);
   const double t_plan = PrepareHorizon(s);
   const bool ok = SolveAndPublish(s, t_plan, ShiftedWarmStart(t_plan));
@@ -91,6 +99,24 @@ void MpcController::DropStateAfterReset() {
   Policy& slot = policies_.WriteSlot();
   slot.Clear();
   policies_.Publish();
+}
+
+void MpcController::TakeAdaptedConstants() {
+  if (!adapt_ || !adapt_->constants().HasFresh()) return;
+  const AdaptedConstants& set = adapt_->constants().Read();
+  if (set.version == constants_version_ || set.n_act != n_act_) return;
+  constants_version_ = set.version;
+  for (int a = 0; a < n_act_; ++a) *swappable_[a] = set.c[a];
+  constants_swaps_.fetch_add(1);
+}
+
+std::string MpcController::AdaptRefusal() const {
+  for (int a = 0; a < n_act_; ++a)
+    if (!swappable_[a])
+      return fmt::format("problem '{}': online adaptation refits parametric chamber models, one per actuator; "
+                         "actuator {} is planned with another model (thin-plate or the joint)",
+                         problem_.name, a);
+  return "";
 }
 
 void MpcController::UpdateDisturbanceEstimate(const PlantSample& s) {
@@ -209,6 +235,10 @@ ReplyOutcome MpcController::Reply(const PlantSample& s, uint64_t now_ns, double*
       u[a] = std::clamp(u[a], problem_.u_min[a], problem_.u_max[a]);
     }
     last_u_[a].store(u[a]);
+  }
+  if (adapt_) {
+    for (int a = 0; a < n_act_; ++a) pdes_reply_[a] = DesiredPressure(a, s.t);
+    adapt_->Push(s, u, pdes_reply_.data());
   }
   return out;
 }

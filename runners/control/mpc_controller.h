@@ -10,6 +10,7 @@
 
 #include "pneuma/problems/ocp.h"
 #include "pneuma/problems/problem_config.h"
+#include "pneuma/runners/control/adaptation_channel.h"
 #include "pneuma/runners/control/controller.h"
 #include "pneuma/runners/control/state_map.h"
 #include "pneuma/runners/control/streamed_reference.h"
@@ -69,6 +70,18 @@ class MpcController final : public Controller {
   enum class Fault { kNone, kThrow, kNan };
   void InjectPlannerFault(Fault f) { fault_.store(f); }
 
+  /// Online adaptation (docs/adaptation.md): empty when this problem's
+  /// planning model can swap per-actuator parametric constants, else why
+  /// not. AttachAdaptation before StartPlanner: the reply path then pushes
+  /// every answered sample into ch, and each planner update starts by taking
+  /// the newest constants ch published (a copy, no allocation).
+  std::string AdaptRefusal() const;
+  void AttachAdaptation(AdaptationChannel* ch) { adapt_ = ch; }
+  /// The constants actuator a's planning model uses now (planner thread, or before it starts).
+  const ParametricParams& PlanningConstants(int a) const { return *swappable_[a]; }
+  /// Constant sets the planner has taken from the channel.
+  uint64_t constants_swaps() const { return constants_swaps_.load(); }
+
   const Problem& problem() const { return problem_; }
   /// The planner's last solve (benchmarks and tests compare planners with it).
   const SolveResult& last_solve() const { return solver_->last_result(); }
@@ -77,6 +90,7 @@ class MpcController final : public Controller {
   // One planner update, in its steps.
   void Plan(const PlantSample& s);
   void DropStateAfterReset();                       // after Reset(): no warm start, no estimate
+  void TakeAdaptedConstants();                      // the newest published constants, if any
   void UpdateDisturbanceEstimate(const PlantSample& s);
   double PrepareHorizon(const PlantSample& s);      // x0, inputs, references; returns the plan's t0
   const Trajectory* ShiftedWarmStart(double t_plan);  // nullptr when none applies
@@ -119,6 +133,12 @@ class MpcController final : public Controller {
   std::array<double, 2 * kMaxActuators> x_scratch_{};
   // Plain copies of last_u_ and bias_ for the state map, one set per thread.
   std::array<double, kMaxActuators> w_plan_{}, bias_plan_{}, w_reply_{}, bias_reply_{};
+  // Online adaptation: the channel (not owned) and each actuator's swappable constants.
+  AdaptationChannel* adapt_ = nullptr;
+  std::array<ParametricParams*, kMaxActuators> swappable_{};
+  std::array<double, kMaxActuators> pdes_reply_{};
+  uint64_t constants_version_ = 0;
+  std::atomic<uint64_t> constants_swaps_{0};
 };
 
 }  // namespace pneuma

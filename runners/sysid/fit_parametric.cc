@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "pneuma/models/autodiff.h"
+#include <Eigen/SVD>
 
 namespace pneuma::sysid {
 namespace {
@@ -124,9 +125,43 @@ ResidualFunction MakeResidualFunction(const R& res, const Consts& base, const Pa
 
 /// Solves one stage from the constants c (updated in place) and reports it
 /// in the direct constants (c9 itself), with the nominal uncertainty.
+/// The window residuals, then the pull toward `center` of each free constant
+/// (residual sqrt(m) rho (c_i - center_i) / scale_i: its cost per data
+/// residual is rho^2 ((c_i - center_i) / scale_i)^2, beside the mean squared error).
+struct RegularizedWindowResiduals {
+  const WindowResiduals* win = nullptr;
+  Consts center{};
+  std::vector<int> free;
+  double weight = 0;  // sqrt(m) rho
+  std::size_t count() const { return win->count() + free.size(); }
+  template <class T>
+  void Eval(const std::array<T, kN>& c, T* out) const {
+    win->Eval(c, out);
+    const std::size_t m = win->count();
+    for (std::size_t j = 0; j < free.size(); ++j) {
+      const int i = free[j];
+      out[m + j] = (c[i] - center[i]) * (weight / kScale[i]);
+    }
+  }
+};
+
+/// Bounds of a stage's constants (by constant index; the c9 entry bounds d
+/// when the stage searches the margin).
+struct Bounds {
+  Consts lower, upper;
+};
+Bounds GlobalBounds() {
+  Bounds b;
+  for (int i = 0; i < kN; ++i) {
+    b.lower[i] = kLower[i];
+    b.upper[i] = kUpper[i];
+  }
+  return b;
+}
+
 template <class R>
 FitStage RunStage(const std::string& name, const R& res, const Parametrization& pz, Consts& c,
-                  const LeastSquaresOptions& ls) {
+                  const LeastSquaresOptions& ls, const Bounds& bounds = GlobalBounds()) {
   const int n = static_cast<int>(pz.free.size());
   LeastSquaresProblem prob;
   prob.num_params = n;
@@ -137,8 +172,8 @@ FitStage RunStage(const std::string& name, const R& res, const Parametrization& 
   prob.scale.resize(n);
   for (int j = 0; j < n; ++j) {
     const int i = pz.free[static_cast<std::size_t>(j)];
-    prob.lower[j] = kLower[i];
-    prob.upper[j] = kUpper[i];
+    prob.lower[j] = bounds.lower[i];
+    prob.upper[j] = bounds.upper[i];
     prob.scale[j] = kScale[i];
     prob.names.push_back(i == kC9 && pz.margin ? "d (c9 margin)" : kNames[i]);
   }
@@ -172,7 +207,89 @@ FitStage RunStage(const std::string& name, const R& res, const Parametrization& 
   return st;
 }
 
+/// Windows of rows [begin, end) of log.
+WindowResiduals WindowsOf(const SysidLog& log, std::size_t begin, std::size_t end, double horizon_s, int stride) {
+  WindowResiduals win;
+  const int h = HorizonSteps(log, horizon_s);
+  AppendWindows(log, begin, end, h, stride > 0 ? stride : std::max(1, h / 4), win.windows);
+  for (const Window& w : win.windows) win.total += static_cast<std::size_t>(w.steps);
+  return win;
+}
+
+/// Condition number of J with its columns scaled by the constants' typical magnitudes.
+double ScaledCondition(Eigen::MatrixXd J, const std::vector<int>& free) {
+  for (std::size_t j = 0; j < free.size(); ++j) J.col(static_cast<Eigen::Index>(j)) *= kScale[free[j]];
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  if (sv.size() == 0 || !(sv[sv.size() - 1] > 0)) return HUGE_VAL;
+  return sv[0] / sv[sv.size() - 1];
+}
+
 }  // namespace
+
+double ParametricTrustRegion::Radius(int i, double current) const {
+  return std::max(relative[static_cast<std::size_t>(i)] * std::abs(current), absolute[static_cast<std::size_t>(i)]);
+}
+
+ParametricParams ClampToTrustRegion(const ParametricParams& candidate, const ParametricParams& current,
+                                    const ParametricTrustRegion& trust) {
+  const Consts cand = ToArray(candidate), cur = ToArray(current);
+  Consts out;
+  for (int i = 0; i < kN; ++i) {
+    const double r = trust.Radius(i, cur[i]);
+    out[i] = std::clamp(cand[i], cur[i] - r, cur[i] + r);
+  }
+  return ParametricParamsOf(out);
+}
+
+double MultiStepRmsKpa(const SysidLog& log, std::size_t begin, std::size_t end, const ParametricParams& c,
+                       double horizon_s, int stride) {
+  const WindowResiduals win = WindowsOf(log, begin, end, horizon_s, stride);
+  if (win.total == 0) return std::nan("");
+  std::vector<double> r(win.total);
+  win.Eval(ToArray(c), r.data());
+  double sse = 0;
+  for (double e : r) sse += e * e;
+  return std::sqrt(sse / static_cast<double>(r.size()));
+}
+
+ParametricRefit RefitParametric(const SysidLog& log, std::size_t begin, std::size_t end,
+                                const ParametricParams& current, const ParametricRefitSettings& s) {
+  const WindowResiduals win = WindowsOf(log, begin, end, s.horizon_s, s.stride);
+  if (win.total < 20)
+    throw std::invalid_argument(fmt::format("refit: rows [{}, {}) of {} hold no {} s prediction window", begin, end,
+                                            log.source, s.horizon_s));
+  Parametrization pz{{kC2, kC3, kC4, kC7, kC8, kC9, kCg}, false};
+  if (MaxVolumeRate(log, begin, end) > 1e-8) pz.free.push_back(kC5);
+  if (VolumeSpread(log, begin, end) > 0.01) pz.free.push_back(kC6);
+  const Consts cur = ToArray(current);
+  Bounds b = GlobalBounds();
+  for (int i = 0; i < kN; ++i) {
+    const double r = s.trust.Radius(i, cur[i]);
+    b.lower[i] = std::max(kLower[i], cur[i] - r);
+    b.upper[i] = std::min(kUpper[i], cur[i] + r);
+  }
+  RegularizedWindowResiduals reg;
+  reg.win = &win;
+  reg.center = cur;
+  reg.free = pz.free;
+  reg.weight = std::sqrt(static_cast<double>(win.total)) * s.regularization_kpa;
+  ParametricRefit out;
+  Consts c = cur;
+  out.stage = RunStage("online refit: regularized multi-step error", reg, pz, c, s.ls, b);
+  out.params = ClampToTrustRegion(ParametricParamsOf(c), current, s.trust);  // Ipopt's interior may sit a hair outside
+  Eigen::VectorXd r;
+  Eigen::MatrixXd J;
+  MakeResidualFunction(win, ToArray(out.params), pz)(ToX(ToArray(out.params), pz), r, &J);
+  out.condition = ScaledCondition(J, pz.free);
+  Eigen::MatrixXd Jr(J.rows() + static_cast<Eigen::Index>(pz.free.size()), J.cols());
+  Jr.topRows(J.rows()) = J;
+  Jr.bottomRows(static_cast<Eigen::Index>(pz.free.size())).setZero();
+  for (std::size_t j = 0; j < pz.free.size(); ++j)
+    Jr(J.rows() + static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j)) = reg.weight / kScale[pz.free[j]];
+  out.condition_regularized = ScaledCondition(Jr, pz.free);
+  return out;
+}
 
 StepPredictor ParametricPredictor(const ParametricParams& params) {
   return [params](const SysidLog& L, std::size_t k, double p) { return ParametricFitStep(params, p, L, k); };

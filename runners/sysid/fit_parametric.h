@@ -47,6 +47,54 @@ struct ParametricFit {
 /// sweep log or no random log, naming what each log was taken for.
 ParametricFit FitParametric(const std::vector<FitLog>& logs, const ParametricFitSettings& settings = {});
 
+/// Online refit (docs/adaptation.md, "The refit"): how far one refit may move
+/// each constant from the current one. Constant i (order c2, c3, c4, c5, c6,
+/// c7, c8, c9, cg) stays within max(relative[i] |c_i|, absolute[i]) of its
+/// current value: a closed-loop window moves the model in steps, never in one
+/// jump, whatever the data say.
+struct ParametricTrustRegion {
+  std::array<double, 9> relative = {0.0, 0.2, 0.3, 0.0, 0.0, 0.2, 0.0, 0.3, 0.3};
+  std::array<double, 9> absolute = {0.03, 0.5, 50.0, 0.01, 0.01, 2.0, 0.1, 0.5, 0.01};
+  double Radius(int i, double current) const;
+};
+
+struct ParametricRefitSettings {
+  double horizon_s = 0.2;  ///< prediction horizon of the multi-step error [s]
+  int stride = 0;          ///< window start spacing [rows]; 0: a quarter of the horizon
+  /// rho [kPa]: moving a constant by its typical magnitude (fit_parametric.cc
+  /// kScale) costs as much as rho kPa of RMS prediction error. Closed-loop
+  /// data excite some directions poorly; the pull keeps those at the current values.
+  double regularization_kpa = 0.3;
+  ParametricTrustRegion trust;
+  LeastSquaresOptions ls{40, 1e-7, 5.0, 0};
+};
+
+struct ParametricRefit {
+  ParametricParams params;  ///< inside the trust region of the current constants
+  FitStage stage;           ///< the solve (rms_kpa includes the regularization)
+  /// Condition numbers of the scaled Jacobian of the data residuals (how well
+  /// the window determines the free constants: 1e6 and above is poor) and of
+  /// the regularized problem actually solved.
+  double condition = 0, condition_regularized = 0;
+};
+
+/// Refits c2, c3, c4, c7, c8, c9, cg (and c5 / c6 when the volume moves /
+/// varies) of `current` on the multi-step prediction error of rows
+/// [begin, end) of log, bounded by the trust region and pulled toward
+/// current. Throws std::invalid_argument when the rows hold no prediction window.
+ParametricRefit RefitParametric(const SysidLog& log, std::size_t begin, std::size_t end,
+                                const ParametricParams& current, const ParametricRefitSettings& settings = {});
+
+/// RMS [kPa] of the multi-step prediction error of c over the windows of
+/// rows [begin, end) (horizon_s, start every stride rows; 0: a quarter of
+/// the horizon); NaN when the rows hold no window.
+double MultiStepRmsKpa(const SysidLog& log, std::size_t begin, std::size_t end, const ParametricParams& c,
+                       double horizon_s, int stride = 0);
+
+/// Each constant of candidate clamped into the trust region around current.
+ParametricParams ClampToTrustRegion(const ParametricParams& candidate, const ParametricParams& current,
+                                    const ParametricTrustRegion& trust);
+
 /// One-step map of the parametric model (its exact ZOH step, Pa).
 StepPredictor ParametricPredictor(const ParametricParams& params);
 

@@ -1,0 +1,119 @@
+#pragma once
+// Online model adaptation (docs/adaptation.md): a background thread that
+// refits each actuator's parametric constants from the controller's own
+// closed-loop samples and publishes them to the planner, behind rails.
+//
+// Every `every_s / n_act` seconds of plant time one actuator (round robin)
+// takes its turn:
+//   1. a swap made at its previous turn is checked: when the tracking RMSE
+//      since the swap is worse than over as long a span before it (by
+//      revert_margin and revert_min_kpa), the last good constants return;
+//   2. otherwise its window (the last window_s) is split into a training
+//      part and the newest holdout_s (held out), the constants are refitted
+//      on the training part (sysid::RefitParametric: multi-step error,
+//      trust region, regularization toward the current constants) and the
+//      candidate is published only when it is valid (r(u) > 0 over the
+//      command bounds), the command excited the window (std >= min_u_std)
+//      and it predicts the held-out slice better by `margin`.
+// The thread runs at the lowest priority (nice 19): a refit takes CPU from
+// nothing the reply path or the planner needs.
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "pneuma/models/parametric.h"
+#include "pneuma/runners/control/adaptation_channel.h"
+#include "pneuma/runners/sysid/fit_parametric.h"
+
+namespace pneuma {
+
+struct AdaptSettings {
+  double every_s = 5.0;     ///< refit period of each actuator [s]
+  double window_s = 20.0;   ///< samples kept per actuator [s]
+  double holdout_s = 5.0;   ///< newest part of the window held out for validation [s]
+  double min_span_s = 10.0; ///< first refit once the window spans this much [s]
+  double margin = 0.05;     ///< a candidate must predict the held-out slice this much better [-]
+  double revert_margin = 0.10;  ///< tracking RMSE after a swap this much worse than before: revert [-]
+  double revert_min_kpa = 0.3;  ///< ... and worse by at least this much [kPa] (noise floor)
+  double min_u_std = 0.05;  ///< a training part whose command varies less is degenerate [V]
+  double u_min = -5.0, u_max = 5.0;  ///< command bounds r(u) must stay positive over [V]
+  sysid::ParametricRefitSettings refit;
+  /// Empty when valid, else what is wrong (names the CLI flag where there is one).
+  std::string Explain() const;
+};
+
+enum class AdaptOutcome { kAccepted, kRejected, kReverted };
+const char* AdaptOutcomeName(AdaptOutcome o);
+
+/// One candidate (or revert) for the adapt log.
+struct AdaptCandidate {
+  double t = 0;  ///< plant time of the decision [s]
+  int actuator = 0;
+  AdaptOutcome outcome = AdaptOutcome::kRejected;
+  /// accepted: the published constants; rejected: the candidate; reverted: the restored constants.
+  ParametricParams params;
+  double heldout_before_kpa = 0, heldout_after_kpa = 0;  ///< multi-step RMS on the held-out slice (NaN: none)
+  double tracking_before_kpa = 0, tracking_after_kpa = 0;  ///< reverted rows: tracking RMSE before / after the swap
+  double condition = 0, condition_regularized = 0;
+  std::size_t train_rows = 0, heldout_rows = 0;
+  std::string reason;  ///< why not (rejected, reverted); empty when accepted
+};
+
+struct AdaptCounts {
+  uint64_t refits = 0, swaps = 0, rejections = 0, reverts = 0, samples = 0, dropped = 0;
+};
+
+class Adapter {
+ public:
+  /// initial[a]: actuator a's constants now (the planner's). Throws
+  /// std::invalid_argument for invalid settings or no actuator.
+  Adapter(AdaptationChannel& channel, std::vector<ParametricParams> initial, AdaptSettings settings);
+  ~Adapter();
+  Adapter(const Adapter&) = delete;
+  Adapter& operator=(const Adapter&) = delete;
+
+  /// Drains the channel and runs every turn that is due: the thread's body
+  /// (tests call it directly, deterministic).
+  void Poll();
+  void Start();  ///< the background thread: Poll every 20 ms at nice 19
+  void Stop();
+
+  AdaptCounts counts() const;
+  /// Every decision so far (after Stop, or from the thread that polls).
+  const std::vector<AdaptCandidate>& history() const { return history_; }
+  const ParametricParams& current(int a) const { return current_[static_cast<std::size_t>(a)]; }
+
+ private:
+  struct Pending {  // a swap awaiting its tracking check
+    bool active = false;
+    double t_swap = 0;
+    ParametricParams before;
+  };
+  void Drain();
+  void Turn(int a, double now);
+  bool CheckRevert(int a, double now);  // true: reverted
+  void Refit(int a, double now);
+  void Publish();
+  double TrackingRms(int a, double from, double to) const;  // [kPa], NaN when no rows
+  sysid::SysidLog WindowLog(int a) const;
+
+  AdaptationChannel& channel_;
+  AdaptSettings s_;
+  int n_act_ = 0;
+  std::vector<ParametricParams> current_, last_good_;
+  std::vector<Pending> pending_;
+  std::deque<AdaptSample> window_;
+  double next_turn_t_ = 0;
+  bool scheduled_ = false;
+  int next_actuator_ = 0;
+  uint64_t version_ = 0;
+  std::vector<AdaptCandidate> history_;
+  std::atomic<uint64_t> refits_{0}, swaps_{0}, rejections_{0}, reverts_{0}, samples_{0};
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+};
+
+}  // namespace pneuma
