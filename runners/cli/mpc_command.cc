@@ -24,6 +24,7 @@
 #include "pneuma/runners/cli/commands.h"
 #include "pneuma/common/output_file.h"
 #include "pneuma/common/output_guard.h"
+#include "pneuma/runners/adapt/adapt_session.h"
 #include "pneuma/runners/control/deploy_config.h"
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/pidf_controller.h"
@@ -58,6 +59,8 @@ struct MpcOptions {
   bool print_config = false;
   bool iterations_given = false, tolerance_given = false;
   PidfGains pidf;
+  bool adapt = false;  // docs/adaptation.md
+  AdaptOptions adapt_options;
 };
 
 // What the controller runs: --problem and --solver, or a study's winner file
@@ -153,7 +156,9 @@ void RunMpc(const MpcOptions& o) {
     return;
   }
   if (o.listen.empty()) throw std::invalid_argument("--listen is required");
-  GuardOutputFiles({o.log, o.summary}, o.force);
+  if (!o.adapt && !o.adapt_options.log.empty()) throw std::invalid_argument("--adapt-log needs --adapt");
+  if (o.adapt && o.controller != "mpc") throw std::invalid_argument("--adapt needs --controller mpc (it refits the planning model)");
+  GuardOutputFiles({o.log, o.summary, o.adapt_options.log}, o.force);
   const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
   PeerAddress reference{};
   if (!o.reference.empty()) reference = ResolveBindAddress(o.reference, o.bind, "--reference", "--bind");
@@ -168,6 +173,8 @@ void RunMpc(const MpcOptions& o) {
   } else {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
+  std::unique_ptr<AdaptSession> adapt;
+  if (o.adapt) adapt = std::make_unique<AdaptSession>(static_cast<MpcController&>(*controller), config, o.adapt_options);
   if (!o.reference.empty()) {
     if (const std::string why = controller->StreamRefusal(); !why.empty())
       throw std::invalid_argument("--reference: " + why);
@@ -210,6 +217,7 @@ void RunMpc(const MpcOptions& o) {
       PlayPlannerFaults(static_cast<MpcController&>(*controller), planner_faults, loop_done);
     });
   UdpLoopSummary s;
+  if (adapt) adapt->Start();
   try {
     s = RunUdpController(*controller, lo);
   } catch (...) {
@@ -219,7 +227,9 @@ void RunMpc(const MpcOptions& o) {
   }
   loop_done = true;
   if (injector.joinable()) injector.join();
+  if (adapt) adapt->Stop();
   nlohmann::json j = s.ToJson();
+  if (adapt) j["adaptation"] = adapt->SummaryJson();
   j["config"] = what;
   j["started_mono_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(started).count();
   if (!planner_faults.empty()) j["planner_faults_injected"] = PlannerFaultsJson(planner_faults);
@@ -230,6 +240,10 @@ void RunMpc(const MpcOptions& o) {
              s.lag_ms_p50, s.lag_ms_p99, s.planner_failures, s.reply_scheduling, s.hellos, s.dropped, s.drops.dump(), s.faults_sent,
              s.faults_suppressed, s.faults_received);
   PrintTracking(s);
+  if (adapt) {
+    fmt::print(stderr, "mpc: {}\n", adapt->SummaryLine());
+    adapt->WriteLog(o.force);
+  }
   if (!o.log.empty())
     fmt::print(stderr, "mpc: log {}: {} rows{}\n", o.log, s.log_rows,
                s.log_rows_dropped ? fmt::format(", {} LOST (the writer fell 10 s behind)", s.log_rows_dropped) : "");
@@ -293,6 +307,18 @@ void AddMpcCommand(CLI::App& app) {
                 "Delay compensation (default on): the asynchronous planner plans for the next STATE, from the state "
                 "the command just sent leads to; --no-plan-ahead plans from the sample itself");
   cmd->add_flag("--force", o->force, "Replace existing --log and --summary files");
+  cmd->add_flag("--adapt", o->adapt,
+                "Online model adaptation (off by default; docs/adaptation.md): refit each actuator's parametric "
+                "constants from the run's own samples and swap them into the planner, behind safety rails");
+  cmd->add_option("--adapt-every", o->adapt_options.every_s, "With --adapt: refit period of each actuator [s]")
+      ->check(cli::PositiveSeconds())
+      ->capture_default_str();
+  cmd->add_option("--adapt-window", o->adapt_options.window_s, "With --adapt: samples kept per actuator [s]")
+      ->check(cli::PositiveSeconds())
+      ->capture_default_str();
+  cmd->add_option("--adapt-log", o->adapt_options.log,
+                  "With --adapt: CSV of every candidate (time, actuator, constants, held-out error before/after, "
+                  "accepted or why not)");
   cmd->add_option("--kp", o->pidf.kp, "PIDF proportional gain [V/MPa]");
   cmd->add_option("--ki", o->pidf.ki, "PIDF integral gain [V/(MPa s)]");
   cmd->add_option("--kd", o->pidf.kd, "PIDF derivative gain [V s/MPa]");

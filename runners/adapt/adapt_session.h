@@ -1,0 +1,45 @@
+#pragma once
+// Adaptation beside a running MPC controller, as `pneuma mpc --adapt` and
+// `pneuma experiment adapt` use it: the channel, the adapter thread, the
+// summary and the log (docs/adaptation.md).
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "pneuma/problems/problem_config.h"
+#include "pneuma/runners/adapt/adaptation.h"
+#include "pneuma/runners/control/mpc_controller.h"
+
+namespace pneuma {
+
+struct AdaptOptions {
+  double every_s = 5.0;    ///< --adapt-every
+  double window_s = 20.0;  ///< --adapt-window
+  std::string log;         ///< --adapt-log (empty: none)
+};
+
+class AdaptSession {
+ public:
+  /// Attaches to c (before its planner starts). Throws std::invalid_argument
+  /// when the problem cannot adapt (AdaptRefusal) or the options are invalid.
+  AdaptSession(MpcController& c, const ProblemConfig& config, const AdaptOptions& o);
+  ~AdaptSession();
+  void Start() { adapter_->Start(); }
+  void Stop() { adapter_->Stop(); }
+  /// Counts, settings and each actuator's final constants (after Stop).
+  nlohmann::json SummaryJson() const;
+  /// "adapt: N refits, S swaps, R rejections, V reverts ..." (after Stop).
+  std::string SummaryLine() const;
+  /// The adapt log, when --adapt-log was given (after Stop).
+  void WriteLog(bool force) const;
+  const Adapter& adapter() const { return *adapter_; }
+
+ private:
+  MpcController& controller_;
+  AdaptOptions o_;
+  AdaptSettings settings_;
+  std::unique_ptr<AdaptationChannel> channel_;
+  std::unique_ptr<Adapter> adapter_;
+};
+
+}  // namespace pneuma
