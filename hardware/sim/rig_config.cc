@@ -8,7 +8,7 @@
 //   rate_hz: 200         # control tick rate [Hz] (> 0, <= 100000)
 //   seed: 1              # integer >= 0; seeds every noise source
 //   mode: hand           # hand (muscle pairs on antagonistic joints) | chamber
-//                        # (sealed volume-locked chambers, no seal leak)
+//                        # (volume-locked chambers, sealed unless chamber.a_seal)
 //   p_room: 101325       # room / exhaust pressure [Pa] (> 0)
 //   valve:               # docs/physics.md, "Valve port areas" (b is fixed at 1)
 //     a_max: 8.0e-7      # open port area [m^2] (> 0)
@@ -26,6 +26,7 @@
 //   chamber:
 //     volume: 3.527e-6   # sealed cylinder without the tube [m^3] (> 0); the
 //                        # default makes 5 cm^3 with the short tube
+//     a_seal: 0          # seal leak to the room [m^2] (>= 0; an aged seal)
 //   tube:
 //     length: 0.3        # [m] (>= 0) or the words short (0.3) | long (2.0);
 //                        # adds pi (d/2)^2 L of volume and a command delay L/343 s
@@ -138,6 +139,7 @@ std::string RigConfig::Explain() const {
   if (!pos(spool_noise_width)) return fmt::format("valve.noise_width must be > 0 V (got {})", spool_noise_width);
   if (!nonneg(muscle_a_seal)) return fmt::format("muscle.a_seal must be >= 0 m^2 (got {})", muscle_a_seal);
   if (!pos(chamber_volume)) return fmt::format("chamber.volume must be > 0 m^3 (got {})", chamber_volume);
+  if (!nonneg(chamber_a_seal)) return fmt::format("chamber.a_seal must be >= 0 m^2 (got {})", chamber_a_seal);
   if (!nonneg(tube_length) || tube_length > 100)
     return fmt::format("tube.length must be in [0, 100] m (got {})", tube_length);
   if (!pos(tube_inner_diameter) || tube_inner_diameter > 0.05)
@@ -224,7 +226,9 @@ RigConfig FromNode(const YAML::Node& root, const yaml::Source& src, RigConfig c)
   valve.Number("noise_width", c.spool_noise_width, Bound::kPositive, "V");
 
   top.SubOrEmpty("muscle", {"a_seal"}).Number("a_seal", c.muscle_a_seal, Bound::kNonNegative, "m^2");
-  top.SubOrEmpty("chamber", {"volume"}).Number("volume", c.chamber_volume, Bound::kPositive, "m^3");
+  const MapReader chamber = top.SubOrEmpty("chamber", {"volume", "a_seal"});
+  chamber.Number("volume", c.chamber_volume, Bound::kPositive, "m^3");
+  chamber.Number("a_seal", c.chamber_a_seal, Bound::kNonNegative, "m^2");
 
   const MapReader tube = top.SubOrEmpty("tube", {"length", "inner_diameter"});
   ReadTubeLength(tube, c.tube_length);

@@ -73,6 +73,7 @@ struct RigConfig {
   // ---- actuators ----
   double muscle_a_seal = 1.0e-8;                  ///< air-seal leak of a muscle [m^2] (hand mode)
   double chamber_volume = kDefaultChamberVolume;  ///< sealed cylinder volume without the tube [m^3] (chamber mode)
+  double chamber_a_seal = 0.0;  ///< seal leak of a chamber to the room [m^2] (chamber mode; 0: sealed)
   double tube_length = kShortTubeLength;          ///< tube length [m]: adds volume and delay length/343
   double tube_inner_diameter = kTubeInnerDiameter;  ///< [m]
 

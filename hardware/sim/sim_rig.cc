@@ -245,7 +245,7 @@ SimRig::Impl::Impl(const RigConfig& config)
   ic = reservoir ? 4 * n + 2 * nj : -1;
 
   chamber = ChamberGas::FromGas(cfg.gas, cfg.delta);
-  a_seal = mode == RigMode::kHand ? cfg.muscle_a_seal : 0.0;
+  a_seal = mode == RigMode::kHand ? cfg.muscle_a_seal : cfg.chamber_a_seal;
   v_tube = cfg.TubeVolumeM3();
   v_chamber = cfg.chamber_volume;
   v_base = cfg.joint.v_dead + v_tube;

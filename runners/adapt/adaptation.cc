@@ -129,7 +129,8 @@ bool Adapter::CheckRevert(int a, double now) {
   if (!p.active) return false;
   p.active = false;
   const double span = now - p.t_swap;
-  const double before = TrackingRms(a, p.t_swap - span, p.t_swap), after = TrackingRms(a, p.t_swap, now);
+  const double before = TrackingRms(a, p.t_swap - (s_.window_s - span), p.t_swap),
+               after = TrackingRms(a, p.t_swap, now);
   const bool worse = std::isfinite(before) && std::isfinite(after) && after > before * (1.0 + s_.revert_margin) &&
                      after - before > s_.revert_min_kpa;
   if (!worse) {
@@ -147,8 +148,9 @@ bool Adapter::CheckRevert(int a, double now) {
   c.heldout_before_kpa = c.heldout_after_kpa = std::nan("");
   c.tracking_before_kpa = before;
   c.tracking_after_kpa = after;
-  c.reason = fmt::format("tracking RMSE {:.3f} kPa over the {:.1f} s since the swap vs {:.3f} kPa before it", after,
-                         span, before);
+  c.reason = fmt::format("tracking RMSE {:.3f} kPa over the {:.1f} s since the swap vs {:.3f} kPa over the {:.1f} s "
+                         "before it",
+                         after, span, before, s_.window_s - span);
   history_.push_back(c);
   return true;
 }

@@ -6,7 +6,7 @@
 // Every `every_s / n_act` seconds of plant time one actuator (round robin)
 // takes its turn:
 //   1. a swap made at its previous turn is checked: when the tracking RMSE
-//      since the swap is worse than over as long a span before it (by
+//      since the swap is worse than over the window's samples before it (by
 //      revert_margin and revert_min_kpa), the last good constants return;
 //   2. otherwise its window (the last window_s) is split into a training
 //      part and the newest holdout_s (held out), the constants are refitted
@@ -36,8 +36,11 @@ struct AdaptSettings {
   double holdout_s = 5.0;   ///< newest part of the window held out for validation [s]
   double min_span_s = 10.0; ///< first refit once the window spans this much [s]
   double margin = 0.05;     ///< a candidate must predict the held-out slice this much better [-]
-  double revert_margin = 0.10;  ///< tracking RMSE after a swap this much worse than before: revert [-]
-  double revert_min_kpa = 0.3;  ///< ... and worse by at least this much [kPa] (noise floor)
+  /// Tracking RMSE after a swap this much worse than over the window before it: revert [-].
+  /// Targets vary from one 5 s span to the next; the "before" span is the
+  /// window's whole training part, so one hard stretch of targets does not undo a good swap.
+  double revert_margin = 0.20;
+  double revert_min_kpa = 0.5;  ///< ... and worse by at least this much [kPa] (noise floor)
   double min_u_std = 0.05;  ///< a training part whose command varies less is degenerate [V]
   double u_min = -5.0, u_max = 5.0;  ///< command bounds r(u) must stay positive over [V]
   sysid::ParametricRefitSettings refit;

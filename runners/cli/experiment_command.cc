@@ -1,4 +1,4 @@
-// `pneuma experiment mpc-vs-pidf|robustness|hand|commanded [--out DIR] [--duration S] [--solver NAME] [--force]`
+// `pneuma experiment mpc-vs-pidf|robustness|hand|commanded|adapt [--out DIR] [--duration S] [--solver NAME] [--force]`
 #include <fmt/core.h>
 #include <unistd.h>
 
@@ -14,10 +14,10 @@ namespace pneuma::cli {
 
 void AddExperimentCommand(CLI::App& app) {
   auto o = std::make_shared<ExperimentOptions>();
-  auto* cmd = app.add_subcommand("experiment", "Run a real-time experiment: mpc-vs-pidf, robustness, hand or commanded");
-  cmd->add_option("name", o->name, "mpc-vs-pidf | robustness | hand | commanded")->required();
+  auto* cmd = app.add_subcommand("experiment", "Run a real-time experiment: mpc-vs-pidf, robustness, hand, commanded or adapt");
+  cmd->add_option("name", o->name, "mpc-vs-pidf | robustness | hand | commanded | adapt")->required();
   cmd->add_option("--out", o->out_dir, "Directory for NAME.jsonl (default out/experiments)");
-  cmd->add_option("--duration", o->duration_s, "Seconds of plant time (default: 6, 6, 60, 10)")
+  cmd->add_option("--duration", o->duration_s, "Seconds of plant time (default: 6, 6, 60, 10, 120 per run)")
       ->check(cli::NonNegativeSeconds());
   cmd->add_option("--solver", o->solver, "MPC solver backend (default boxddp)");
   auto force = std::make_shared<bool>(false);

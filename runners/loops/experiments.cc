@@ -16,6 +16,7 @@
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/studies/machine_info.h"
 #include "pneuma/runners/control/closed_loop.h"
+#include "pneuma/runners/loops/adapt_experiment.h"
 #include "pneuma/runners/control/mpc_controller.h"
 #include "pneuma/runners/control/pidf_controller.h"
 #include "pneuma/runners/control/rig_plant.h"
@@ -226,13 +227,15 @@ std::string Commanded(const ExperimentOptions& o, const std::string& out) {
 std::string RunExperiment(const ExperimentOptions& o) {
   std::filesystem::create_directories(o.out_dir);
   const std::string out = (std::filesystem::path(o.out_dir) / (o.name + ".jsonl")).string();
-  if (o.name != "mpc-vs-pidf" && o.name != "robustness" && o.name != "hand" && o.name != "commanded")
+  if (o.name != "mpc-vs-pidf" && o.name != "robustness" && o.name != "hand" && o.name != "commanded" &&
+      o.name != "adapt")
     throw std::invalid_argument(
-        fmt::format("unknown experiment '{}'; valid: mpc-vs-pidf, robustness, hand, commanded", o.name));
+        fmt::format("unknown experiment '{}'; valid: mpc-vs-pidf, robustness, hand, commanded, adapt", o.name));
   if (std::filesystem::exists(out)) std::filesystem::remove(out);  // an experiment's file is its own last run
   if (o.name == "mpc-vs-pidf") return MpcVsPidf(o, out);
   if (o.name == "robustness") return Robustness(o, out);
   if (o.name == "commanded") return Commanded(o, out);
+  if (o.name == "adapt") return RunAdaptExperiment(o, out);  // runners/loops/adapt_experiment.h
   return Hand(o, out);
 }
 
