@@ -72,7 +72,7 @@ def main(folder):
         for r in runs:
             if r["target"] != t or not r["adapt"]:
                 continue
-            ds = [d for d in r["decisions"] if d["outcome"] != "reverted"]
+            ds = [d for d in r["decisions"] if d["outcome"] in ("accepted", "rejected")]
             ax.plot([d["t"] for d in ds], [num(d["heldout_before_kpa"]) for d in ds], "s-", label="current model")
             ax.plot([d["t"] for d in ds], [num(d["heldout_after_kpa"]) for d in ds], "o", label="candidate")
             for d in ds:

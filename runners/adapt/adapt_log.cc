@@ -87,10 +87,10 @@ AdaptedFromLog ReadAdaptedConstants(const std::string& path, int actuator) {
                                                 i + 1, f[static_cast<std::size_t>(i)]));
     }
     const std::string& outcome = f[2];
-    if (outcome != "accepted" && outcome != "rejected" && outcome != "reverted")
-      throw std::invalid_argument(fmt::format("{}: line {}, column 3: expected accepted, rejected or reverted, got '{}'",
-                                              path, n, outcome));
-    if (static_cast<int>(v[1]) != actuator || outcome == "rejected") continue;
+    if (outcome != "accepted" && outcome != "rejected" && outcome != "reverted" && outcome != "kept")
+      throw std::invalid_argument(fmt::format(
+          "{}: line {}, column 3: expected accepted, rejected, reverted or kept, got '{}'", path, n, outcome));
+    if (static_cast<int>(v[1]) != actuator || outcome == "rejected" || outcome == "kept") continue;
     found = true;
     out.t = v[0];
     out.params = {v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11]};

@@ -8,9 +8,11 @@
 //   condition_regularized,train_rows,heldout_rows,reason
 //
 // outcome: accepted (the constants were published), rejected (the candidate
-// and why not), reverted (the constants restored, and the tracking RMSE
-// before / after the swap that was undone). Numbers not defined for a row are
-// "nan"; reason is double-quoted.
+// and why not), reverted (the constants restored; the tracking RMSE before /
+// after the swap that was undone, and in the heldout columns the prediction
+// error of the restored / undone constants on the samples since the swap),
+// kept (as reverted, but the new constants predicted better, so they stay).
+// Numbers not defined for a row are "nan"; reason is double-quoted.
 #include <string>
 #include <vector>
 

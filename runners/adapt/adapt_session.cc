@@ -33,7 +33,7 @@ nlohmann::json AdaptSession::SummaryJson() const {
   nlohmann::json j = {{"every_s", settings_.every_s},   {"window_s", settings_.window_s},
                       {"holdout_s", settings_.holdout_s}, {"margin", settings_.margin},
                       {"refits", n.refits},              {"swaps", n.swaps},
-                      {"rejections", n.rejections},      {"reverts", n.reverts},
+                      {"rejections", n.rejections},      {"reverts", n.reverts}, {"kept_after_worse_tracking", n.kept},
                       {"samples", n.samples},            {"samples_dropped", n.dropped},
                       {"planner_swaps_taken", controller_.constants_swaps()}};
   nlohmann::json finals = nlohmann::json::array();
@@ -48,8 +48,9 @@ nlohmann::json AdaptSession::SummaryJson() const {
 
 std::string AdaptSession::SummaryLine() const {
   const AdaptCounts n = adapter_->counts();
-  return fmt::format("adapt: {} refits, {} swaps, {} rejections, {} reverts ({} samples, {} dropped)", n.refits,
-                     n.swaps, n.rejections, n.reverts, n.samples, n.dropped);
+  return fmt::format("adapt: {} refits, {} swaps, {} rejections, {} reverts, {} swaps kept after worse tracking ({} "
+                     "samples, {} dropped)",
+                     n.refits, n.swaps, n.rejections, n.reverts, n.kept, n.samples, n.dropped);
 }
 
 void AdaptSession::WriteLog(bool force) const {

@@ -19,6 +19,8 @@ const char* AdaptOutcomeName(AdaptOutcome o) {
       return "rejected";
     case AdaptOutcome::kReverted:
       return "reverted";
+    case AdaptOutcome::kKept:
+      return "kept";
   }
   return "?";
 }
@@ -41,7 +43,6 @@ Adapter::Adapter(AdaptationChannel& channel, std::vector<ParametricParams> initi
   if (n_act_ < 1 || n_act_ > kMaxActuators) throw std::invalid_argument("adaptation: expected 1..64 actuators");
   s_.min_span_s = std::min(s_.min_span_s, s_.window_s);
   current_ = initial;
-  last_good_ = initial;
   pending_.assign(initial.size(), Pending{});
 }
 
@@ -65,7 +66,8 @@ void Adapter::Stop() {
 }
 
 AdaptCounts Adapter::counts() const {
-  return {refits_.load(), swaps_.load(), rejections_.load(), reverts_.load(), samples_.load(), channel_.dropped()};
+  return {refits_.load(), swaps_.load(),   rejections_.load(),
+          reverts_.load(), kept_.load(),    samples_.load(), channel_.dropped()};
 }
 
 void Adapter::Drain() {
@@ -133,24 +135,43 @@ bool Adapter::CheckRevert(int a, double now) {
                after = TrackingRms(a, p.t_swap, now);
   const bool worse = std::isfinite(before) && std::isfinite(after) && after > before * (1.0 + s_.revert_margin) &&
                      after - before > s_.revert_min_kpa;
-  if (!worse) {
-    last_good_[static_cast<std::size_t>(a)] = current_[static_cast<std::size_t>(a)];  // it held: the new last good
+  if (!worse) return false;  // it held
+  // Tracking worsened: is it the model? Both constant sets predict the samples since the swap.
+  const sysid::SysidLog log = WindowLog(a);
+  std::size_t first = 0;
+  while (first < log.size() && log.t[first] <= p.t_swap) ++first;
+  const ParametricParams& now_c = current_[static_cast<std::size_t>(a)];
+  const double pred_old = sysid::MultiStepRmsKpa(log, first, log.size(), p.before, s_.refit.horizon_s, s_.refit.stride),
+               pred_new = sysid::MultiStepRmsKpa(log, first, log.size(), now_c, s_.refit.horizon_s, s_.refit.stride);
+  const bool model_better = std::isfinite(pred_old) && std::isfinite(pred_new) && pred_new < pred_old;
+  AdaptCandidate c;
+  c.t = now;
+  c.actuator = a;
+  c.heldout_before_kpa = pred_old;
+  c.heldout_after_kpa = pred_new;
+  c.condition = c.condition_regularized = std::nan("");
+  c.tracking_before_kpa = before;
+  c.tracking_after_kpa = after;
+  const std::string tracking = fmt::format(
+      "tracking RMSE {:.3f} kPa over the {:.1f} s since the swap vs {:.3f} kPa over the {:.1f} s before it", after,
+      span, before, s_.window_s - span);
+  if (model_better) {
+    c.outcome = AdaptOutcome::kKept;
+    c.params = now_c;
+    c.reason = fmt::format("{}; but the new constants predict those samples better ({:.3f} vs {:.3f} kPa): harder "
+                           "targets, not a worse model",
+                           tracking, pred_new, pred_old);
+    kept_.fetch_add(1);
+    history_.push_back(c);
     return false;
   }
   current_[static_cast<std::size_t>(a)] = p.before;
   Publish();
   reverts_.fetch_add(1);
-  AdaptCandidate c;
-  c.t = now;
-  c.actuator = a;
   c.outcome = AdaptOutcome::kReverted;
   c.params = p.before;
-  c.heldout_before_kpa = c.heldout_after_kpa = std::nan("");
-  c.tracking_before_kpa = before;
-  c.tracking_after_kpa = after;
-  c.reason = fmt::format("tracking RMSE {:.3f} kPa over the {:.1f} s since the swap vs {:.3f} kPa over the {:.1f} s "
-                         "before it",
-                         after, span, before, s_.window_s - span);
+  c.reason = fmt::format("{}, and the last good constants predict those samples as well or better ({:.3f} vs {:.3f} kPa)",
+                         tracking, pred_old, pred_new);
   history_.push_back(c);
   return true;
 }

@@ -7,7 +7,10 @@
 // takes its turn:
 //   1. a swap made at its previous turn is checked: when the tracking RMSE
 //      since the swap is worse than over the window's samples before it (by
-//      revert_margin and revert_min_kpa), the last good constants return;
+//      revert_margin and revert_min_kpa) and the last good constants predict
+//      the samples since the swap at least as well as the new ones, the last
+//      good constants return. Tracking alone cannot tell a worse model from
+//      harder targets (a run of jumps); the prediction test can;
 //   2. otherwise its window (the last window_s) is split into a training
 //      part and the newest holdout_s (held out), the constants are refitted
 //      on the training part (sysid::RefitParametric: multi-step error,
@@ -48,7 +51,10 @@ struct AdaptSettings {
   std::string Explain() const;
 };
 
-enum class AdaptOutcome { kAccepted, kRejected, kReverted };
+/// kKept: tracking worsened after a swap, but the new constants predict the
+/// samples since the swap better than the last good ones (harder targets,
+/// not a worse model): the swap stays.
+enum class AdaptOutcome { kAccepted, kRejected, kReverted, kKept };
 const char* AdaptOutcomeName(AdaptOutcome o);
 
 /// One candidate (or revert) for the adapt log.
@@ -58,7 +64,10 @@ struct AdaptCandidate {
   AdaptOutcome outcome = AdaptOutcome::kRejected;
   /// accepted: the published constants; rejected: the candidate; reverted: the restored constants.
   ParametricParams params;
-  double heldout_before_kpa = 0, heldout_after_kpa = 0;  ///< multi-step RMS on the held-out slice (NaN: none)
+  /// Multi-step RMS of the current constants and of the candidate on the
+  /// held-out slice; reverted / kept rows: of the last good and of the new
+  /// constants on the samples since the swap (NaN: none).
+  double heldout_before_kpa = 0, heldout_after_kpa = 0;
   double tracking_before_kpa = 0, tracking_after_kpa = 0;  ///< reverted rows: tracking RMSE before / after the swap
   double condition = 0, condition_regularized = 0;
   std::size_t train_rows = 0, heldout_rows = 0;
@@ -66,7 +75,7 @@ struct AdaptCandidate {
 };
 
 struct AdaptCounts {
-  uint64_t refits = 0, swaps = 0, rejections = 0, reverts = 0, samples = 0, dropped = 0;
+  uint64_t refits = 0, swaps = 0, rejections = 0, reverts = 0, kept = 0, samples = 0, dropped = 0;
 };
 
 class Adapter {
@@ -106,7 +115,7 @@ class Adapter {
   AdaptationChannel& channel_;
   AdaptSettings s_;
   int n_act_ = 0;
-  std::vector<ParametricParams> current_, last_good_;
+  std::vector<ParametricParams> current_;  // the last good constants of a pending swap: pending_[a].before
   std::vector<Pending> pending_;
   std::deque<AdaptSample> window_;
   double next_turn_t_ = 0;
@@ -114,7 +123,7 @@ class Adapter {
   int next_actuator_ = 0;
   uint64_t version_ = 0;
   std::vector<AdaptCandidate> history_;
-  std::atomic<uint64_t> refits_{0}, swaps_{0}, rejections_{0}, reverts_{0}, samples_{0};
+  std::atomic<uint64_t> refits_{0}, swaps_{0}, rejections_{0}, reverts_{0}, kept_{0}, samples_{0};
   std::atomic<bool> running_{false};
   std::thread thread_;
 };

@@ -178,15 +178,16 @@ TEST(Adapter, DegenerateDataIsNotAccepted) {
 }
 
 // A swap after which tracking worsens (here: the target moves 20 kPa away
-// from the pressure once the swap is made) is undone at the actuator's next
-// turn, and the planner gets the constants from before the swap back.
+// from the pressure once the swap is made) while the plant is back to what
+// the old constants describe (the swap fitted a passing change) is undone at
+// the actuator's next turn, and the planner gets the old constants back.
 TEST(Adapter, RevertsASwapAfterWhichTrackingWorsens) {
   AdaptationChannel ch;
   Adapter ad(ch, {ParametricParams{}}, Settings());
   Stream st{ch, ad};
   st.Run(Mismatched(), 10.5, NAN, 1.0);
   ASSERT_EQ(Count(ad, AdaptOutcome::kAccepted), 1);
-  st.Run(Mismatched(), 5.0, NAN, 20.0);
+  st.Run(ParametricParams{}, 5.0, NAN, 20.0);
   ASSERT_GE(ad.history().size(), 2u);
   const AdaptCandidate& r = ad.history()[1];
   EXPECT_EQ(r.outcome, AdaptOutcome::kReverted);
@@ -196,6 +197,25 @@ TEST(Adapter, RevertsASwapAfterWhichTrackingWorsens) {
   EXPECT_DOUBLE_EQ(set.c[0].c7, ParametricParams{}.c7);
   EXPECT_DOUBLE_EQ(set.c[0].c2, ParametricParams{}.c2);
   EXPECT_EQ(ad.counts().reverts, 1u);
+  EXPECT_GE(r.heldout_after_kpa, r.heldout_before_kpa);  // the undone constants predicted no better
+}
+
+// Tracking worsens after a swap, but the plant is still the one the swap
+// fitted (harder targets, not a worse model): the swap is kept, and said so.
+TEST(Adapter, KeepsASwapWhenWorseTrackingIsNotTheModel) {
+  AdaptationChannel ch;
+  Adapter ad(ch, {ParametricParams{}}, Settings());
+  Stream st{ch, ad};
+  st.Run(Mismatched(), 10.5, NAN, 1.0);
+  ASSERT_EQ(Count(ad, AdaptOutcome::kAccepted), 1);
+  const double c7 = ad.current(0).c7;
+  st.Run(Mismatched(), 5.0, NAN, 20.0);
+  ASSERT_GE(ad.history().size(), 2u);
+  EXPECT_EQ(ad.history()[1].outcome, AdaptOutcome::kKept) << ad.history()[1].reason;
+  EXPECT_EQ(ad.counts().reverts, 0u);
+  EXPECT_EQ(ad.counts().kept, 1u);
+  EXPECT_NE(ad.current(0).c7, ParametricParams{}.c7);
+  EXPECT_LE(ad.current(0).c7, c7);  // kept (and possibly refined further by the same turn's refit)
 }
 
 // Tracking that holds after a swap: no revert, and the next turn refits again.
