@@ -14,8 +14,8 @@ namespace {
 
 constexpr const char* kHeader =
     "t_s,actuator,outcome,c2,c3,c4,c5,c6,c7,c8,c9,cg,heldout_before_kpa,heldout_after_kpa,tracking_before_kpa,"
-    "tracking_after_kpa,condition,condition_regularized,train_rows,heldout_rows,reason";
-constexpr int kColumns = 21;
+    "tracking_after_kpa,condition,condition_regularized,train_rows,heldout_rows,refit_ms,reason";
+constexpr int kColumns = 22;
 constexpr std::uint64_t kMaxLogBytes = 256ull << 20;
 
 std::string Num(double v) { return std::isfinite(v) ? fmt::format("{}", v) : "nan"; }
@@ -46,11 +46,11 @@ std::string AdaptLogCsv(const std::vector<AdaptCandidate>& rows) {
   std::string out = std::string(kHeader) + "\n";
   for (const AdaptCandidate& c : rows) {
     const ParametricParams& p = c.params;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.t, c.actuator,
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.t, c.actuator,
                        AdaptOutcomeName(c.outcome), p.c2, p.c3, p.c4, p.c5, p.c6, p.c7, p.c8, p.c9, p.cg,
                        Num(c.heldout_before_kpa), Num(c.heldout_after_kpa), Num(c.tracking_before_kpa),
                        Num(c.tracking_after_kpa), Num(c.condition), Num(c.condition_regularized), c.train_rows,
-                       c.heldout_rows, Quoted(c.reason));
+                       c.heldout_rows, Num(c.refit_ms), Quoted(c.reason));
   }
   return out;
 }

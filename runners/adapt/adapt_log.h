@@ -5,7 +5,7 @@
 //
 //   t_s,actuator,outcome,c2,c3,c4,c5,c6,c7,c8,c9,cg,heldout_before_kpa,
 //   heldout_after_kpa,tracking_before_kpa,tracking_after_kpa,condition,
-//   condition_regularized,train_rows,heldout_rows,reason
+//   condition_regularized,train_rows,heldout_rows,refit_ms,reason
 //
 // outcome: accepted (the constants were published), rejected (the candidate
 // and why not), reverted (the constants restored; the tracking RMSE before /

@@ -149,7 +149,7 @@ bool Adapter::CheckRevert(int a, double now) {
   c.actuator = a;
   c.heldout_before_kpa = pred_old;
   c.heldout_after_kpa = pred_new;
-  c.condition = c.condition_regularized = std::nan("");
+  c.condition = c.condition_regularized = c.refit_ms = std::nan("");
   c.tracking_before_kpa = before;
   c.tracking_after_kpa = after;
   const std::string tracking = fmt::format(
@@ -216,6 +216,7 @@ void Adapter::Refit(int a, double now) {
                                                 s_.refit.stride);
   c.heldout_after_kpa = std::nan("");
   c.tracking_before_kpa = c.tracking_after_kpa = std::nan("");
+  c.refit_ms = std::nan("");
   refits_.fetch_add(1);
   auto reject = [&](std::string why) {
     c.outcome = AdaptOutcome::kRejected;
@@ -225,11 +226,13 @@ void Adapter::Refit(int a, double now) {
   };
   if (!std::isfinite(c.heldout_before_kpa)) return reject("no held-out prediction window (gaps or too few rows)");
   sysid::ParametricRefit fit;
+  const auto started = std::chrono::steady_clock::now();
   try {
     fit = sysid::RefitParametric(log, 0, train_end, current_[ia], s_.refit);
   } catch (const std::exception& e) {
     return reject(fmt::format("refit failed: {}", e.what()));
   }
+  c.refit_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   c.params = fit.params;
   c.condition = fit.condition;
   c.condition_regularized = fit.condition_regularized;

@@ -71,6 +71,7 @@ struct AdaptCandidate {
   double tracking_before_kpa = 0, tracking_after_kpa = 0;  ///< reverted rows: tracking RMSE before / after the swap
   double condition = 0, condition_regularized = 0;
   std::size_t train_rows = 0, heldout_rows = 0;
+  double refit_ms = 0;  ///< wall time of the refit on the adaptation thread (NaN: no refit)
   std::string reason;  ///< why not (rejected, reverted); empty when accepted
 };
 

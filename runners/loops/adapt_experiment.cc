@@ -159,6 +159,7 @@ RunResult RunOnce(const ExperimentOptions& o, const Target& target, bool adapt, 
                              {"heldout_before_kpa", std::isfinite(c.heldout_before_kpa) ? nlohmann::json(c.heldout_before_kpa) : nlohmann::json()},
                              {"heldout_after_kpa", std::isfinite(c.heldout_after_kpa) ? nlohmann::json(c.heldout_after_kpa) : nlohmann::json()},
                              {"condition", std::isfinite(c.condition) ? nlohmann::json(c.condition) : nlohmann::json()},
+                             {"refit_ms", std::isfinite(c.refit_ms) ? nlohmann::json(c.refit_ms) : nlohmann::json()},
                              {"reason", c.reason}});
   }
   return r;
