@@ -141,8 +141,11 @@ bool Adapter::CheckRevert(int a, double now) {
   std::size_t first = 0;
   while (first < log.size() && log.t[first] <= p.t_swap) ++first;
   const ParametricParams& now_c = current_[static_cast<std::size_t>(a)];
-  const double pred_old = sysid::MultiStepRmsKpa(log, first, log.size(), p.before, s_.refit.horizon_s, s_.refit.stride),
-               pred_new = sysid::MultiStepRmsKpa(log, first, log.size(), now_c, s_.refit.horizon_s, s_.refit.stride);
+  const sysid::ParametricRefitSettings& rs = s_.refit;
+  const double pred_old = sysid::MultiStepRmsKpa(log, first, log.size(), p.before, rs.horizon_s, rs.stride,
+                                                 rs.hold_inputs),
+               pred_new = sysid::MultiStepRmsKpa(log, first, log.size(), now_c, rs.horizon_s, rs.stride,
+                                                 rs.hold_inputs);
   const bool model_better = std::isfinite(pred_old) && std::isfinite(pred_new) && pred_new < pred_old;
   AdaptCandidate c;
   c.t = now;
@@ -213,7 +216,7 @@ void Adapter::Refit(int a, double now) {
   c.train_rows = train_end;
   c.heldout_rows = log.size() - train_end;
   c.heldout_before_kpa = sysid::MultiStepRmsKpa(log, train_end, log.size(), current_[ia], s_.refit.horizon_s,
-                                                s_.refit.stride);
+                                                s_.refit.stride, s_.refit.hold_inputs);
   c.heldout_after_kpa = std::nan("");
   c.tracking_before_kpa = c.tracking_after_kpa = std::nan("");
   c.refit_ms = std::nan("");
@@ -237,7 +240,8 @@ void Adapter::Refit(int a, double now) {
   c.condition = fit.condition;
   c.condition_regularized = fit.condition_regularized;
   c.heldout_after_kpa =
-      sysid::MultiStepRmsKpa(log, train_end, log.size(), fit.params, s_.refit.horizon_s, s_.refit.stride);
+      sysid::MultiStepRmsKpa(log, train_end, log.size(), fit.params, s_.refit.horizon_s, s_.refit.stride,
+                             s_.refit.hold_inputs);
   const double u_std = CommandStd(log, train_end);
   if (u_std < s_.min_u_std)
     return reject(fmt::format("degenerate: the command's std over the training part is {:.3g} V (< {} V); "

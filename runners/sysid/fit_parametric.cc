@@ -81,6 +81,7 @@ struct StaticResiduals {
 struct WindowResiduals {
   std::vector<Window> windows;
   std::size_t total = 0;
+  bool hold_inputs = false;  // each window's inputs from its first row (ParametricRefitSettings)
   std::size_t count() const { return total; }
   template <class T>
   void Eval(const std::array<T, kN>& c, T* out) const {
@@ -91,7 +92,7 @@ struct WindowResiduals {
       T p(L.p[w.start]);
       for (int j = 0; j < w.steps; ++j) {
         const std::size_t k = w.start + static_cast<std::size_t>(j);
-        p = ParametricFitStep(params, p, L, k);
+        p = ParametricFitStep(params, p, L, k, hold_inputs ? w.start : k);
         out[i++] = (p - L.p[k + 1]) * 1e-3;
       }
     }
@@ -208,8 +209,10 @@ FitStage RunStage(const std::string& name, const R& res, const Parametrization& 
 }
 
 /// Windows of rows [begin, end) of log.
-WindowResiduals WindowsOf(const SysidLog& log, std::size_t begin, std::size_t end, double horizon_s, int stride) {
+WindowResiduals WindowsOf(const SysidLog& log, std::size_t begin, std::size_t end, double horizon_s, int stride,
+                          bool hold_inputs) {
   WindowResiduals win;
+  win.hold_inputs = hold_inputs;
   const int h = HorizonSteps(log, horizon_s);
   AppendWindows(log, begin, end, h, stride > 0 ? stride : std::max(1, h / 4), win.windows);
   for (const Window& w : win.windows) win.total += static_cast<std::size_t>(w.steps);
@@ -243,8 +246,8 @@ ParametricParams ClampToTrustRegion(const ParametricParams& candidate, const Par
 }
 
 double MultiStepRmsKpa(const SysidLog& log, std::size_t begin, std::size_t end, const ParametricParams& c,
-                       double horizon_s, int stride) {
-  const WindowResiduals win = WindowsOf(log, begin, end, horizon_s, stride);
+                       double horizon_s, int stride, bool hold_inputs) {
+  const WindowResiduals win = WindowsOf(log, begin, end, horizon_s, stride, hold_inputs);
   if (win.total == 0) return std::nan("");
   std::vector<double> r(win.total);
   win.Eval(ToArray(c), r.data());
@@ -255,7 +258,7 @@ double MultiStepRmsKpa(const SysidLog& log, std::size_t begin, std::size_t end, 
 
 ParametricRefit RefitParametric(const SysidLog& log, std::size_t begin, std::size_t end,
                                 const ParametricParams& current, const ParametricRefitSettings& s) {
-  const WindowResiduals win = WindowsOf(log, begin, end, s.horizon_s, s.stride);
+  const WindowResiduals win = WindowsOf(log, begin, end, s.horizon_s, s.stride, s.hold_inputs);
   if (win.total < 20)
     throw std::invalid_argument(fmt::format("refit: rows [{}, {}) of {} hold no {} s prediction window", begin, end,
                                             log.source, s.horizon_s));

@@ -65,6 +65,12 @@ struct ParametricRefitSettings {
   /// kScale) costs as much as rho kPa of RMS prediction error. Closed-loop
   /// data excite some directions poorly; the pull keeps those at the current values.
   double regularization_kpa = 0.3;
+  /// Each prediction window holds v, v_dot, p_c and p_r at its first row, as
+  /// the planner holds a sample's inputs over its horizon: the constants are
+  /// fitted (and validated) for the use they are put to. With moving muscles
+  /// a fit on the logged v_dot rewards a c5 that the held v_dot turns into a
+  /// wrong forecast.
+  bool hold_inputs = true;
   ParametricTrustRegion trust;
   LeastSquaresOptions ls{40, 1e-7, 5.0, 0};
 };
@@ -87,9 +93,10 @@ ParametricRefit RefitParametric(const SysidLog& log, std::size_t begin, std::siz
 
 /// RMS [kPa] of the multi-step prediction error of c over the windows of
 /// rows [begin, end) (horizon_s, start every stride rows; 0: a quarter of
-/// the horizon); NaN when the rows hold no window.
+/// the horizon); NaN when the rows hold no window. hold_inputs: as
+/// ParametricRefitSettings::hold_inputs.
 double MultiStepRmsKpa(const SysidLog& log, std::size_t begin, std::size_t end, const ParametricParams& c,
-                       double horizon_s, int stride = 0);
+                       double horizon_s, int stride = 0, bool hold_inputs = false);
 
 /// Each constant of candidate clamped into the trust region around current.
 ParametricParams ClampToTrustRegion(const ParametricParams& candidate, const ParametricParams& current,
@@ -107,10 +114,16 @@ ParametricParamsT<T> ParametricParamsOf(const std::array<T, 9>& c) {
 }
 
 /// Row k of L to row k + 1 [Pa]: the models' exact step, constants as T.
+/// `inputs` (default k): the row whose v, v_dot, p_c, p_r the step uses.
 template <class T>
 T ParametricFitStep(const ParametricParamsT<T>& c, const T& p, const SysidLog& L, std::size_t k) {
-  const ActuatorInputs in{L.v[k], L.v_dot[k], L.p_c[k], L.p_r[k]};
-  return ParametricExactStep(c, p, L.u[k], in, L.p_c[k], L.p_r[k], L.t[k + 1] - L.t[k]);
+  return ParametricFitStep(c, p, L, k, k);
+}
+template <class T>
+T ParametricFitStep(const ParametricParamsT<T>& c, const T& p, const SysidLog& L, std::size_t k, std::size_t inputs) {
+  const std::size_t i = inputs;
+  const ActuatorInputs in{L.v[i], L.v_dot[i], L.p_c[i], L.p_r[i]};
+  return ParametricExactStep(c, p, L.u[k], in, L.p_c[i], L.p_r[i], L.t[k + 1] - L.t[k]);
 }
 
 }  // namespace pneuma::sysid

@@ -339,3 +339,30 @@ TEST(AdaptClosedLoop, ReducesTheTrackingErrorAgainstAMismatchedPlant) {
 
 }  // namespace
 }  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+// The refit predicts as the planner does: each window holds its first row's
+// inputs. With constant inputs that is the logged-inputs prediction; with a
+// moving volume it is not.
+TEST(AdaptRefit, HeldInputsPredictAsThePlannerDoes) {
+  sysid::SysidLog still, moving;
+  ParametricParams c;
+  c.c5 = 0.05;
+  double p = 3e5;
+  for (int k = 0; k < 400; ++k) {
+    const double u = (k / 10) % 2 ? 0.5 : -0.5;
+    const double v = kV * (1.0 + 0.2 * std::sin(0.05 * k)), v_dot = kV * 0.2 * 0.05 / kDt * std::cos(0.05 * k);
+    still.Append(k * kDt, u, p, kV, 0.0, kPc, kPr);
+    moving.Append(k * kDt, u, p, v, v_dot, kPc, kPr);
+    p = ParametricExactStep(c, p, u, ActuatorInputs{v, v_dot, kPc, kPr}, kPc, kPr, kDt);
+  }
+  EXPECT_DOUBLE_EQ(sysid::MultiStepRmsKpa(still, 0, still.size(), c, 0.2, 0, true),
+                   sysid::MultiStepRmsKpa(still, 0, still.size(), c, 0.2, 0, false));
+  EXPECT_NEAR(sysid::MultiStepRmsKpa(moving, 0, moving.size(), c, 0.2, 0, false), 0.0, 1e-3);  // the data's own inputs
+  EXPECT_GT(sysid::MultiStepRmsKpa(moving, 0, moving.size(), c, 0.2, 0, true), 0.1);  // held: what the planner sees
+}
+
+}  // namespace
+}  // namespace pneuma
