@@ -173,8 +173,9 @@ bool Adapter::CheckRevert(int a, double now) {
   reverts_.fetch_add(1);
   c.outcome = AdaptOutcome::kReverted;
   c.params = p.before;
-  c.reason = fmt::format("{}, and the last good constants predict those samples as well or better ({:.3f} vs {:.3f} kPa)",
-                         tracking, pred_old, pred_new);
+  c.reason = fmt::format(
+      "{}, and the last good constants predict those samples as well or better ({:.3f} vs {:.3f} kPa)", tracking,
+      pred_old, pred_new);
   history_.push_back(c);
   return true;
 }

@@ -157,7 +157,8 @@ void RunMpc(const MpcOptions& o) {
   }
   if (o.listen.empty()) throw std::invalid_argument("--listen is required");
   if (!o.adapt && !o.adapt_options.log.empty()) throw std::invalid_argument("--adapt-log needs --adapt");
-  if (o.adapt && o.controller != "mpc") throw std::invalid_argument("--adapt needs --controller mpc (it refits the planning model)");
+  if (o.adapt && o.controller != "mpc")
+    throw std::invalid_argument("--adapt needs --controller mpc (it refits the planning model)");
   GuardOutputFiles({o.log, o.summary, o.adapt_options.log}, o.force);
   const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
   PeerAddress reference{};
@@ -174,7 +175,8 @@ void RunMpc(const MpcOptions& o) {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
   std::unique_ptr<AdaptSession> adapt;
-  if (o.adapt) adapt = std::make_unique<AdaptSession>(static_cast<MpcController&>(*controller), config, o.adapt_options);
+  if (o.adapt)
+    adapt = std::make_unique<AdaptSession>(static_cast<MpcController&>(*controller), config, o.adapt_options);
   if (!o.reference.empty()) {
     if (const std::string why = controller->StreamRefusal(); !why.empty())
       throw std::invalid_argument("--reference: " + why);

@@ -22,7 +22,8 @@ namespace {
 void SaveAdaptedParams(const std::string& log, int actuator, const std::string& out, bool force, bool quiet) {
   const AdaptedFromLog a = ReadAdaptedConstants(log, actuator);
   if (const std::string why = a.params.Explain(); !why.empty())
-    throw std::invalid_argument(fmt::format("{}: actuator {}: the logged constants are not valid: {}", log, actuator, why));
+    throw std::invalid_argument(
+        fmt::format("{}: actuator {}: the logged constants are not valid: {}", log, actuator, why));
   const std::string text = sysid::ParametricParamsYaml(
       a.params, {fmt::format("online adaptation: actuator {} of {}", actuator, log),
                  fmt::format("the constants of its last accepted or reverted row (t = {} s; {} swaps, {} reverts)",

@@ -106,6 +106,8 @@ double LastRmse(const std::vector<double>& w) {
   return n ? std::sqrt(s / static_cast<double>(n)) : std::nan("");
 }
 
+nlohmann::json OrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
 struct RunResult {
   UdpLoopSummary s;
   std::vector<double> windows;
@@ -156,10 +158,10 @@ RunResult RunOnce(const ExperimentOptions& o, const Target& target, bool adapt, 
                              {"outcome", AdaptOutcomeName(c.outcome)},
                              {"c2", c.params.c2}, {"c3", c.params.c3}, {"c4", c.params.c4}, {"c7", c.params.c7},
                              {"c8", c.params.c8}, {"c9", c.params.c9}, {"cg", c.params.cg},
-                             {"heldout_before_kpa", std::isfinite(c.heldout_before_kpa) ? nlohmann::json(c.heldout_before_kpa) : nlohmann::json()},
-                             {"heldout_after_kpa", std::isfinite(c.heldout_after_kpa) ? nlohmann::json(c.heldout_after_kpa) : nlohmann::json()},
-                             {"condition", std::isfinite(c.condition) ? nlohmann::json(c.condition) : nlohmann::json()},
-                             {"refit_ms", std::isfinite(c.refit_ms) ? nlohmann::json(c.refit_ms) : nlohmann::json()},
+                             {"heldout_before_kpa", OrNull(c.heldout_before_kpa)},
+                             {"heldout_after_kpa", OrNull(c.heldout_after_kpa)},
+                             {"condition", OrNull(c.condition)},
+                             {"refit_ms", OrNull(c.refit_ms)},
                              {"reason", c.reason}});
   }
   return r;
@@ -177,7 +179,7 @@ nlohmann::json RunLine(const Target& target, bool adapt, double duration, const 
   j["duration_s"] = duration;
   j["rig_seed"] = kRigSeed;
   nlohmann::json w = nlohmann::json::array();
-  for (double v : r.windows) w.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
+  for (double v : r.windows) w.push_back(OrNull(v));
   j["window_s"] = kWindowS;
   j["window_rmse_kPa"] = w;
   j["last30_rmse_kPa"] = LastRmse(r.windows);
@@ -200,7 +202,8 @@ std::string RunAdaptExperiment(const ExperimentOptions& o, const std::string& ou
   WriteFileAtomic(rig_yaml, kRigYaml, true);
   std::string windows_csv = "target,window_start_s,rmse_off_kPa,rmse_on_kPa\n";
   fmt::print("{:<7} {:>14} {:>14} {:>7} {:>16} {:>12} {:>12} {:>10} {:>22}\n", "target", "last30 off kPa",
-             "last30 on kPa", "ratio", "worst window on/off", "lag p99 off", "lag p99 on", "late on", "swaps/rej/reverts");
+             "last30 on kPa", "ratio", "worst window on/off", "lag p99 off", "lag p99 on", "late on",
+             "swaps/rej/reverts");
   bool all_met = true;
   for (const Target& t : Targets()) {
     const RunResult off = RunOnce(o, t, false, duration, dir, rig_yaml);

@@ -366,3 +366,48 @@ TEST(AdaptRefit, HeldInputsPredictAsThePlannerDoes) {
 
 }  // namespace
 }  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+// Four actuators, one refit period: the turns come one actuator at a time,
+// every_s / n_act apart (hand-40: one muscle every 0.125 s), never all at once,
+// and each actuator gets its own constants.
+TEST(Adapter, SpreadsTheTurnsOverThePeriodRoundRobin) {
+  constexpr int kAct = 4;
+  AdaptationChannel ch;
+  Adapter ad(ch, std::vector<ParametricParams>(kAct), Settings());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> level(-1.0, 1.0);
+  double p[kAct] = {3e5, 3e5, 3e5, 3e5}, u[kAct] = {}, p_des[kAct] = {};
+  const ActuatorInputs in{kV, 0.0, kPc, kPr};
+  for (int k = 0; k < static_cast<int>(14.0 / kDt); ++k) {
+    PlantSample s;
+    s.t = k * kDt;
+    s.n_act = kAct;
+    s.p_c = kPc;
+    s.p_r = kPr;
+    for (int a = 0; a < kAct; ++a) {
+      if (k % 10 == 0) u[a] = level(rng);
+      s.p[a] = p_des[a] = p[a];
+      s.v[a] = kV;
+    }
+    ASSERT_TRUE(ch.Push(s, u, p_des));
+    for (int a = 0; a < kAct; ++a)
+      p[a] = ParametricExactStep(a == 2 ? Mismatched() : ParametricParams{}, p[a], u[a], in, kPc, kPr, kDt);
+    ad.Poll();  // every row: the turn times are exact to a tick
+  }
+  ASSERT_EQ(ad.history().size(), static_cast<size_t>(kAct));
+  for (int a = 0; a < kAct; ++a) {
+    EXPECT_EQ(ad.history()[a].actuator, a);
+    EXPECT_NEAR(ad.history()[a].t, 10.0 + a * 5.0 / kAct, 2 * kDt) << a;
+  }
+  // Only actuator 2's plant differs from the constants: only its candidate is better.
+  EXPECT_EQ(ad.history()[2].outcome, AdaptOutcome::kAccepted) << ad.history()[2].reason;
+  for (int a : {0, 1, 3}) EXPECT_EQ(ad.history()[a].outcome, AdaptOutcome::kRejected) << a;
+  EXPECT_NE(ad.current(2).c7, ParametricParams{}.c7);
+  EXPECT_EQ(ad.current(0).c7, ParametricParams{}.c7);
+}
+
+}  // namespace
+}  // namespace pneuma
