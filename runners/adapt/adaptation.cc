@@ -1,6 +1,8 @@
 #include "pneuma/runners/adapt/adaptation.h"
 
 #include <fmt/format.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -34,6 +36,7 @@ std::string AdaptSettings::Explain() const {
   if (!(margin >= 0 && margin < 1)) return fmt::format("adapt margin must be in [0, 1) (got {})", margin);
   if (!(revert_margin >= 0)) return fmt::format("adapt revert margin must be >= 0 (got {})", revert_margin);
   if (!(u_max > u_min)) return "adapt command bounds: u_max must exceed u_min";
+  if (!(max_drift >= 0)) return fmt::format("adapt max drift must be >= 0 trust radii (got {})", max_drift);
   return "";
 }
 
@@ -42,6 +45,7 @@ Adapter::Adapter(AdaptationChannel& channel, std::vector<ParametricParams> initi
   if (auto why = s_.Explain(); !why.empty()) throw std::invalid_argument(why);
   if (n_act_ < 1 || n_act_ > kMaxActuators) throw std::invalid_argument("adaptation: expected 1..64 actuators");
   s_.min_span_s = std::min(s_.min_span_s, s_.window_s);
+  initial_ = initial;
   current_ = initial;
   pending_.assign(initial.size(), Pending{});
 }
@@ -51,8 +55,13 @@ Adapter::~Adapter() { Stop(); }
 void Adapter::Start() {
   if (running_.exchange(true)) return;
   thread_ = std::thread([this] {
-    // Lowest priority: refits take only CPU the real-time threads leave.
-    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+    // SCHED_IDLE: the thread runs only on a core nothing else wants, and any
+    // waking thread (the planner's workers too) takes the core at once; nice
+    // 19 alone let hand-40's two planner threads wait behind a refit. nice 19
+    // where SCHED_IDLE is refused.
+    sched_param none{};
+    if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &none) != 0)
+      setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
     while (running_.load()) {
       Poll();
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -237,6 +246,12 @@ void Adapter::Refit(int a, double now) {
     return reject(fmt::format("refit failed: {}", e.what()));
   }
   c.refit_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  if (s_.max_drift > 0) {
+    sysid::ParametricTrustRegion leash = s_.refit.trust;
+    for (double& r : leash.relative) r *= s_.max_drift;
+    for (double& r : leash.absolute) r *= s_.max_drift;
+    fit.params = sysid::ClampToTrustRegion(fit.params, initial_[ia], leash);
+  }
   c.params = fit.params;
   c.condition = fit.condition;
   c.condition_regularized = fit.condition_regularized;

@@ -46,6 +46,10 @@ struct AdaptSettings {
   double revert_min_kpa = 0.5;  ///< ... and worse by at least this much [kPa] (noise floor)
   double min_u_std = 0.05;  ///< a training part whose command varies less is degenerate [V]
   double u_min = -5.0, u_max = 5.0;  ///< command bounds r(u) must stay positive over [V]
+  /// Total drift: each constant stays within max_drift trust radii (of the
+  /// problem's own constants) of the problem's constants, however many swaps
+  /// (c7: +-40 %). 0: no bound. hand-40 twice lost a muscle after c7 walked to -49 %.
+  double max_drift = 2.0;
   sysid::ParametricRefitSettings refit;
   /// Empty when valid, else what is wrong (names the CLI flag where there is one).
   std::string Explain() const;
@@ -116,6 +120,7 @@ class Adapter {
   AdaptationChannel& channel_;
   AdaptSettings s_;
   int n_act_ = 0;
+  std::vector<ParametricParams> initial_;  // the problem's constants: the anchor of max_drift
   std::vector<ParametricParams> current_;  // the last good constants of a pending swap: pending_[a].before
   std::vector<Pending> pending_;
   std::deque<AdaptSample> window_;
