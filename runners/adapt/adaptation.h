@@ -18,8 +18,9 @@
 //      candidate is published only when it is valid (r(u) > 0 over the
 //      command bounds), the command excited the window (std >= min_u_std)
 //      and it predicts the held-out slice better by `margin`.
-// The thread runs at the lowest priority (nice 19): a refit takes CPU from
-// nothing the reply path or the planner needs.
+// Each candidate is also held within max_drift trust radii of the problem's
+// constants. The thread runs at SCHED_IDLE (nice 19 where refused): a refit
+// takes only CPU that neither the reply path nor the planner wants.
 #include <atomic>
 #include <cstdint>
 #include <deque>
@@ -95,7 +96,7 @@ class Adapter {
   /// Drains the channel and runs every turn that is due: the thread's body
   /// (tests call it directly, deterministic).
   void Poll();
-  void Start();  ///< the background thread: Poll every 20 ms at nice 19
+  void Start();  ///< the background thread: Poll every 20 ms at SCHED_IDLE
   void Stop();
 
   AdaptCounts counts() const;

@@ -411,3 +411,29 @@ TEST(Adapter, SpreadsTheTurnsOverThePeriodRoundRobin) {
 
 }  // namespace
 }  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+// A plant far from the constants (c7 at half): swap after swap moves c7 down
+// by a trust radius, until the total-drift bound (max_drift radii of the
+// problem's constants) holds it.
+TEST(AdaptTrustRegion, TotalDriftIsBoundedOverManySwaps) {
+  AdaptationChannel ch;
+  AdaptSettings s = Settings();
+  s.max_drift = 1.5;
+  Adapter ad(ch, {ParametricParams{}}, s);
+  Stream st{ch, ad};
+  ParametricParams far;
+  far.c7 *= 0.5;
+  far.c9 *= 0.5;
+  st.Run(far, 40.5);
+  const ParametricParams c0;
+  const double floor = c0.c7 - 1.5 * s.refit.trust.Radius(5, c0.c7);
+  EXPECT_GE(Count(ad, AdaptOutcome::kAccepted), 2);
+  for (const AdaptCandidate& c : ad.history()) EXPECT_GE(c.params.c7, floor * (1 - 1e-12)) << c.t;
+  EXPECT_LT(ad.current(0).c7, c0.c7 - s.refit.trust.Radius(5, c0.c7));  // beyond one swap's step
+}
+
+}  // namespace
+}  // namespace pneuma
