@@ -156,6 +156,12 @@ void RunMpc(const MpcOptions& o) {
   if (!o.adapt && !o.adapt_options.log.empty()) throw std::invalid_argument("--adapt-log needs --adapt");
   if (o.adapt && o.controller != "mpc")
     throw std::invalid_argument("--adapt needs --controller mpc (it refits the planning model)");
+  // A refit holds the process-wide Ipopt lock for up to ~0.1 s: an Ipopt
+  // planner would wait behind it and miss its ticks.
+  if (o.adapt && plan.solver && plan.solver->name().rfind("ipopt", 0) == 0)
+    throw std::invalid_argument(fmt::format(
+        "--adapt with solver '{}': a refit holds the Ipopt lock the planner needs; plan with boxddp, ilqg or alddp",
+        plan.solver->name()));
   GuardOutputFiles({o.log, o.summary, o.adapt_options.log}, o.force);
   const PeerAddress listen = ResolveBindAddress(o.listen, o.bind);
   PeerAddress reference{};

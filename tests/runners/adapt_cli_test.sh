@@ -25,6 +25,7 @@ expect_usage_error() {  # exit 2 and a message naming $1
 expect_usage_error "--adapt-log needs --adapt" mpc --listen udp://127.0.0.1:0 --problem chamber-sine --adapt-log "$dir/a.csv"
 expect_usage_error "--adapt needs --controller mpc" mpc --listen udp://127.0.0.1:0 --problem chamber-sine --controller pidf --adapt
 expect_usage_error "actuator 0 is planned with another model" mpc --listen udp://127.0.0.1:0 --problem joint-1dof --adapt
+expect_usage_error "holds the Ipopt lock" mpc --listen udp://127.0.0.1:0 --problem chamber-sine --solver ipopt-ms --adapt
 expect_usage_error "--adapt-window must exceed" mpc --listen udp://127.0.0.1:0 --problem chamber-sine --adapt --adapt-window 0.1
 
 cat >"$dir/rig.yaml" <<'YAML'
