@@ -104,16 +104,17 @@ asan_test() {
 # excitation tests, the in-process UDP controller loop, the mpc log's writer
 # (TickLog), the reference stream's hand-over (ReferenceStreamThreads), its
 # change records (StreamMetrics) and the planner's replan on a target change
-# (StreamedReference.MpcReplansAtOnceOnATargetChange). Only the three
+# (StreamedReference.MpcReplansAtOnceOnATargetChange), and online adaptation's
+# reply path, planner and adapter threads (AdaptThreads). Only the
 # test binaries that hold them are built (no CLI: none of these spawns it).
 # Not here: MpcUdp.* (`pneuma mpc` + `pneuma rig` as processes at 200 Hz real
 # time): under TSan's 5-15x slowdown its deadline counts measure the
 # sanitizer, not the code (922/990 commands in time when tried); the same
 # controller threads run in-process in MpcPlannerThread/MpcWire, and MpcUdp
 # itself runs in the ASan stage.
-tsan_targets=(test_runners_control test_runners_loops test_runners_studies test_solvers
+tsan_targets=(test_runners_control test_runners_loops test_runners_studies test_runners_adapt test_solvers
               test_hardware_protocol test_hardware_sim test_hardware_rig test_hardware_relay)
-tsan_regex='^(TickLog|ReferenceStreamThreads|StreamMetrics|MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^StreamedReference\.MpcReplansAtOnceOnATargetChange$|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
+tsan_regex='^(AdaptThreads|TickLog|ReferenceStreamThreads|StreamMetrics|MpcClosedLoop|MpcOnRig|MpcPlannerThread|MpcWire|PlannerFaults|TripleBuffer|Policy|CompareJobs|SysidExcite|RigProcess|UdpDriver|RigNoAlloc|RelayTest)\.|^StreamedReference\.MpcReplansAtOnceOnATargetChange$|^Ddp\.BlockPathIsIdenticalOnTwoThreads$|^IpoptMs\.BlockThreadsGiveIdenticalResults$'
 tsan_build() {
   cmake -S . -B build-tsan "${common[@]}" -DPNEUMA_TSAN=ON >/dev/null || return 1
   cmake --build build-tsan -j"$jobs" --target "${tsan_targets[@]}"

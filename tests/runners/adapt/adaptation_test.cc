@@ -4,8 +4,10 @@
 // against a plant whose constants differ from the planning model's.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <random>
+#include <thread>
 
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/adapt/adapt_log.h"
@@ -433,6 +435,51 @@ TEST(AdaptTrustRegion, TotalDriftIsBoundedOverManySwaps) {
   EXPECT_GE(Count(ad, AdaptOutcome::kAccepted), 2);
   for (const AdaptCandidate& c : ad.history()) EXPECT_GE(c.params.c7, floor * (1 - 1e-12)) << c.t;
   EXPECT_LT(ad.current(0).c7, c0.c7 - s.refit.trust.Radius(5, c0.c7));  // beyond one swap's step
+}
+
+}  // namespace
+}  // namespace pneuma
+
+namespace pneuma {
+namespace {
+
+// The three threads as `pneuma mpc --adapt` runs them (run under
+// ThreadSanitizer in the CI's TSan stage): the reply path (this thread)
+// pushes every answered sample, the planner thread plans from the offered
+// ones and takes new constant sets between updates, the adapter thread
+// drains the ring and refits. A run long enough for refits to happen.
+TEST(AdaptThreads, PlannerTakesConstantsWhileTheAdapterRefits) {
+  ProblemConfig cfg = ShippedProblemConfig("chamber-random");
+  ProblemConfig plant_cfg = cfg;
+  plant_cfg.parametric = Mismatched();
+  MpcController c(cfg, MakeSolver("boxddp"), MpcSettings{});
+  AdaptationChannel ch;
+  Adapter ad(ch, {c.PlanningConstants(0)}, Settings());
+  c.AttachAdaptation(&ch);
+  auto plant = MakeModelPlant(plant_cfg);
+  c.StartPlanner();
+  ad.Start();
+  PlantSample s;
+  double u[kMaxActuators];
+  const int ticks = static_cast<int>(std::lround(30.0 / cfg.dt));
+  for (int t = 0; t < ticks; ++t) {
+    plant->Sample(s);
+    c.Reply(s, 1000 + t, u);
+    s.answered = true;
+    s.u_answered[0] = u[0];
+    c.Offer(s);
+    plant->Apply(u);
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  // The refits run at the lowest priority: give them time to finish.
+  for (int i = 0; i < 600 && ad.counts().refits < 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ad.Stop();
+  c.StopPlanner();
+  const AdaptCounts n = ad.counts();
+  EXPECT_GE(n.refits, 2u);
+  EXPECT_GT(n.samples, 1000u);
+  EXPECT_GT(c.planner_stats().plans, 100u);
+  EXPECT_LE(c.constants_swaps(), n.swaps + n.reverts);  // the planner takes only what the adapter published
 }
 
 }  // namespace
