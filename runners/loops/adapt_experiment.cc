@@ -11,6 +11,7 @@
 
 #include "pneuma/common/child_process.h"
 #include "pneuma/common/output_file.h"
+#include "pneuma/runners/loops/experiments.h"
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/adapt/adapt_session.h"
 #include "pneuma/runners/control/mpc_controller.h"
@@ -56,16 +57,7 @@ std::vector<Target> Targets() {
   std::vector<Target> t;
   t.push_back({"sine", ShippedProblemConfig("chamber-sine")});
   t.push_back({"random", ShippedProblemConfig("chamber-random")});
-  ProblemConfig jump = ShippedProblemConfig("chamber-sine");
-  jump.reference.kind = ReferenceKind::kJump;
-  jump.reference.low = 150;
-  jump.reference.high = 550;
-  jump.reference.amplitude = 50;
-  jump.reference.freq_hz = 1.0;
-  jump.reference.mean_interval_s = 1.0;
-  jump.reference.seed = 3;
-  jump.name = "chamber-jump";
-  t.push_back({"jump", jump});
+  t.push_back({"jump", ChamberJumpConfig()});
   return t;
 }
 

@@ -58,16 +58,7 @@ std::string MpcVsPidf(const ExperimentOptions& o, const std::string& out) {
   std::vector<std::pair<std::string, ProblemConfig>> cases;
   cases.emplace_back("sine", ShippedProblemConfig("chamber-sine"));
   cases.emplace_back("random", ShippedProblemConfig("chamber-random"));
-  ProblemConfig jump = ShippedProblemConfig("chamber-sine");
-  jump.reference.kind = ReferenceKind::kJump;
-  jump.reference.low = 150;
-  jump.reference.high = 550;
-  jump.reference.amplitude = 50;
-  jump.reference.freq_hz = 1.0;
-  jump.reference.mean_interval_s = 1.0;
-  jump.reference.seed = 3;
-  jump.name = "chamber-jump";
-  cases.emplace_back("jump", jump);
+  cases.emplace_back("jump", ChamberJumpConfig());
   fmt::print("{:<8} {:<12} {:>10} {:>10} {:>12}\n", "ref", "controller", "rmse kPa", "max kPa", "lead ms");
   for (const auto& [label, cfg] : cases) {
     MpcController mpc(cfg, MakeSolver(o.solver), MpcSettings{});
@@ -263,6 +254,19 @@ std::string Commanded(const ExperimentOptions& o, const std::string& out) {
 }
 
 }  // namespace
+
+ProblemConfig ChamberJumpConfig() {
+  ProblemConfig jump = ShippedProblemConfig("chamber-sine");
+  jump.reference.kind = ReferenceKind::kJump;
+  jump.reference.low = 150;
+  jump.reference.high = 550;
+  jump.reference.amplitude = 50;
+  jump.reference.freq_hz = 1.0;
+  jump.reference.mean_interval_s = 1.0;
+  jump.reference.seed = 3;
+  jump.name = "chamber-jump";
+  return jump;
+}
 
 std::string RunExperiment(const ExperimentOptions& o) {
   std::filesystem::create_directories(o.out_dir);
