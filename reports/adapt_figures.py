@@ -18,8 +18,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-DEFAULTS = {"c2": -0.0330, "c3": 15.210, "c4": 1715.8, "c7": 55.233, "c8": 0.19238, "c9": 3.2193, "cg": 0.08124}
-
 
 def num(v):
     return float("nan") if v is None else float(v)
@@ -53,9 +51,10 @@ def main(folder):
             if r["target"] != t or not r["adapt"]:
                 continue
             kept = [d for d in r["decisions"] if d["outcome"] in ("accepted", "reverted")]
+            planning = r["adaptation"]["initial_constants"][0]  # the problem's constants (actuator 0)
             for k in ("c2", "c3", "c4", "c7", "c8", "c9", "cg"):
                 xs = [0.0] + [d["t"] for d in kept] + [r["duration_s"]]
-                ys = [0.0] + [d[k] - DEFAULTS[k] if k in ("c2", "c8") else d[k] / DEFAULTS[k] - 1 for d in kept]
+                ys = [0.0] + [d[k] - planning[k] if k in ("c2", "c8") else d[k] / planning[k] - 1 for d in kept]
                 ys.append(ys[-1])
                 ax.step(xs, ys, where="post", label=k + (" (abs.)" if k in ("c2", "c8") else " (rel.)"))
         ax.set_title(t)

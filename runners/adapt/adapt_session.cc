@@ -36,13 +36,17 @@ nlohmann::json AdaptSession::SummaryJson() const {
                       {"rejections", n.rejections},      {"reverts", n.reverts}, {"kept_after_worse_tracking", n.kept},
                       {"samples", n.samples},            {"samples_dropped", n.dropped},
                       {"planner_swaps_taken", controller_.constants_swaps()}};
-  nlohmann::json finals = nlohmann::json::array();
-  for (int a = 0; a < controller_.n_act(); ++a) {
-    const ParametricParams& p = adapter_->current(a);
-    finals.push_back({{"c2", p.c2}, {"c3", p.c3}, {"c4", p.c4}, {"c5", p.c5}, {"c6", p.c6}, {"c7", p.c7},
-                      {"c8", p.c8}, {"c9", p.c9}, {"cg", p.cg}});
-  }
-  j["final_constants"] = finals;
+  auto constants = [&](auto which) {
+    nlohmann::json all = nlohmann::json::array();
+    for (int a = 0; a < controller_.n_act(); ++a) {
+      const ParametricParams& p = which(a);
+      all.push_back({{"c2", p.c2}, {"c3", p.c3}, {"c4", p.c4}, {"c5", p.c5}, {"c6", p.c6}, {"c7", p.c7},
+                     {"c8", p.c8}, {"c9", p.c9}, {"cg", p.cg}});
+    }
+    return all;
+  };
+  j["initial_constants"] = constants([&](int a) -> const ParametricParams& { return adapter_->initial(a); });
+  j["final_constants"] = constants([&](int a) -> const ParametricParams& { return adapter_->current(a); });
   return j;
 }
 

@@ -103,6 +103,8 @@ class Adapter {
   /// Every decision so far (after Stop, or from the thread that polls).
   const std::vector<AdaptCandidate>& history() const { return history_; }
   const ParametricParams& current(int a) const { return current_[static_cast<std::size_t>(a)]; }
+  /// Actuator a's constants at the start (the problem's): the anchor of max_drift.
+  const ParametricParams& initial(int a) const { return initial_[static_cast<size_t>(a)]; }
 
  private:
   struct Pending {  // a swap awaiting its tracking check
