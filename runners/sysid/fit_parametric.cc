@@ -124,8 +124,6 @@ ResidualFunction MakeResidualFunction(const R& res, const Consts& base, const Pa
   };
 }
 
-/// Solves one stage from the constants c (updated in place) and reports it
-/// in the direct constants (c9 itself), with the nominal uncertainty.
 /// The window residuals, then the pull toward `center` of each free constant
 /// (residual sqrt(m) rho (c_i - center_i) / scale_i: its cost per data
 /// residual is rho^2 ((c_i - center_i) / scale_i)^2, beside the mean squared error).
@@ -160,6 +158,8 @@ Bounds GlobalBounds() {
   return b;
 }
 
+/// Solves one stage from the constants c (updated in place) and reports it
+/// in the direct constants (c9 itself), with the nominal uncertainty.
 template <class R>
 FitStage RunStage(const std::string& name, const R& res, const Parametrization& pz, Consts& c,
                   const LeastSquaresOptions& ls, const Bounds& bounds = GlobalBounds()) {
