@@ -45,6 +45,12 @@ struct PortFlows {
   T supply, exhaust;
 };
 
+/// Port areas of one chamber [m^2]: supply, and exhaust (with any seal leak).
+template <class T>
+struct PortAreas {
+  T supply, exhaust;
+};
+
 /// Section 4's m_dot terms: a_c phi(p_c, p) and a_out phi(p, p_r), a_out = a_r + a_seal.
 template <class T>
 PortFlows<T> ChamberPortFlows(const FlowConstants& f, const T& a_c, const T& a_out, const T& p, const T& p_c,
@@ -92,12 +98,24 @@ class ThinPlateChamber {
     return q.supply - q.exhaust;
   }
 
+  /// Port areas [m^2] at command u [V]: the supply port, and the exhaust
+  /// port with the seal leak. Constant over a step at a held command, so an
+  /// integrator computes them once per step (PressureRateAt), not per stage.
+  template <class T>
+  PortAreas<T> Areas(const T& u) const {
+    return {T(SupplyArea(params_.valve, u)), T(ExhaustArea(params_.valve, u) + params_.a_seal)};
+  }
+
+  /// Pressure rate [Pa/s] at pressure p [Pa] through the port areas `a`.
+  template <class T>
+  T PressureRateAt(const T& p, const PortAreas<T>& a, const ActuatorInputs& in) const {
+    return ChamberPressureRateFromAreas(gas_, a.supply, a.exhaust, p, in.v, in.v_dot, T(in.p_c), T(in.p_r));
+  }
+
   /// Pressure rate [Pa/s] at pressure p [Pa], command u [V].
   template <class T>
   T PressureRate(const T& p, const T& u, const ActuatorInputs& in) const {
-    return ChamberPressureRateFromAreas(gas_, T(SupplyArea(params_.valve, u)),
-                                        T(ExhaustArea(params_.valve, u) + params_.a_seal), p, in.v, in.v_dot,
-                                        T(in.p_c), T(in.p_r));
+    return PressureRateAt(p, Areas(u), in);
   }
 
  private:

@@ -117,9 +117,15 @@ class ThinPlateRk4 final : public ChamberMap<ThinPlateRk4> {
   T RateAt(const T& p, const T& u, const StageView& s) const {
     return model_.PressureRate(T(p * kPaPerMPa), u, s.exo[0]) / kPaPerMPa;
   }
+  // The command is held over the step: the port areas (four exponentials)
+  // are evaluated once, not at each of the 4 n_ stages. The lambda returns T:
+  // an AutoDiff quotient left as an expression would outlive its operand.
   template <class T>
   T PressureAt(const T& p0, const T& u, const StageView& s) const {
-    return Rk4Substeps([&](const T& p) { return RateAt(p, u, s); }, p0, s.dt / n_, n_);
+    const PortAreas<T> areas = model_.Areas(u);
+    const ActuatorInputs& in = s.exo[0];
+    return Rk4Substeps([&](const T& p) -> T { return model_.PressureRateAt(T(p * kPaPerMPa), areas, in) / kPaPerMPa; },
+                       p0, s.dt / n_, n_);
   }
 
  private:
