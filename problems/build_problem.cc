@@ -55,7 +55,9 @@ Problem BuildChamber(const ProblemConfig& c) {
   if (c.model == ModelKind::kParametric) {
     p.dynamics = MakeParametricChamberDynamics(c.parametric);
   } else {
-    p.dynamics = MakeThinPlateChamberDynamics(c.thinplate, c.integrator);
+    IntegratorSettings integrator = c.integrator;
+    if (integrator.kind == Integrator::kRk4) integrator.substeps = c.ThinPlateSubsteps();
+    p.dynamics = MakeThinPlateChamberDynamics(c.thinplate, integrator);
   }
   p.cost = MakeChamberTrackingCost(c.cost);
   p.references = {MakeReference(c.reference, kMPaPerKPa)};

@@ -22,9 +22,14 @@ ParametricParams* SwappableParametricParams(const Dynamics& d);
 
 enum class Integrator { kRk4, kCvodes };
 
+/// model.substeps: auto. The problem build resolves it to the fewest RK4
+/// substeps inside RK4's stability region for the chamber's smallest volume
+/// (ProblemConfig::ThinPlateSubsteps); the dynamics only take a count >= 1.
+inline constexpr int kSubstepsAuto = 0;
+
 struct IntegratorSettings {
   Integrator kind = Integrator::kRk4;
-  int substeps = 10;     ///< RK4 substeps per step
+  int substeps = kSubstepsAuto;  ///< RK4 substeps per step (>= 1, or kSubstepsAuto before the build)
   double rtol = 1e-8;    ///< CVODES relative tolerance
   double atol = 1e-2;    ///< CVODES absolute tolerance [Pa]
 };

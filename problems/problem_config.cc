@@ -61,12 +61,29 @@ std::string ExplainReference(const ReferenceConfig& r, bool joint) {
 
 }  // namespace
 
+double ProblemConfig::SmallestVolumeCm3() const {
+  return volume.moving ? volume.base_cm3 + volume.area_m2 * (volume.l_mid_mm - std::abs(volume.l_amp_mm)) * 1e3
+                       : volume.volume_cm3;
+}
+
+int ProblemConfig::ThinPlateSubsteps() const {
+  if (integrator.substeps != kSubstepsAuto) return integrator.substeps;
+  const double h_max = ThinPlateRk4StableSubstep(thinplate, SmallestVolumeCm3() * 1e-6);
+  return static_cast<int>(std::clamp(std::ceil(dt / h_max), 1.0, kMaxRk4Substeps + 1.0));
+}
+
 std::string ProblemConfig::ExplainRk4Stability() const {
-  if (model != ModelKind::kThinPlate || integrator.kind != Integrator::kRk4 || integrator.substeps < 1) return {};
-  const double v_min_cm3 =
-      volume.moving ? volume.base_cm3 + volume.area_m2 * (volume.l_mid_mm - std::abs(volume.l_amp_mm)) * 1e3
-                    : volume.volume_cm3;
+  if (model != ModelKind::kThinPlate || integrator.kind != Integrator::kRk4) return {};
+  const double v_min_cm3 = SmallestVolumeCm3();
   if (!(v_min_cm3 > 0) || !thinplate.Explain().empty()) return {};  // reported by Explain itself
+  if (integrator.substeps == kSubstepsAuto) {
+    const int n = ThinPlateSubsteps();
+    if (n <= kMaxRk4Substeps) return {};
+    return fmt::format(
+        "model.substeps: auto needs {} RK4 substeps per horizon.dt {} s (more than {}); use a shorter horizon.dt or "
+        "model.integrator: cvodes",
+        n, dt, kMaxRk4Substeps);
+  }
   const double h = dt / integrator.substeps, h_max = ThinPlateRk4StableSubstep(thinplate, v_min_cm3 * 1e-6);
   if (h <= h_max) return {};
   return fmt::format(
@@ -109,8 +126,8 @@ std::string ProblemConfig::Explain() const {
       break;
     case ModelKind::kThinPlate:
       if (auto why = thinplate.Explain(); !why.empty()) return "model.thinplate." + why;
-      if (integrator.kind == Integrator::kRk4 && integrator.substeps < 1)
-        return fmt::format("model.substeps: expected an integer >= 1, got {}", integrator.substeps);
+      if (integrator.kind == Integrator::kRk4 && integrator.substeps < 1 && integrator.substeps != kSubstepsAuto)
+        return fmt::format("model.substeps: expected an integer >= 1 or auto, got {}", integrator.substeps);
       if (!(integrator.rtol > 0 && integrator.atol > 0)) return "model.rtol/atol: expected > 0";
       if (!hand)
         if (auto why = ExplainRk4Stability(); !why.empty()) return why;

@@ -58,6 +58,9 @@ struct HandConfig {
   uint64_t seed = 40;
 };
 
+/// The most RK4 substeps per step a problem may ask for (model.substeps, or what auto resolves to).
+inline constexpr int kMaxRk4Substeps = 100000;
+
 struct ProblemConfig {
   std::string name;                 ///< the shipped problem this derives from (or the file's stem)
   std::string description;
@@ -91,6 +94,12 @@ struct ProblemConfig {
   /// (models/chamber.h ThinPlateRk4StableSubstep), else what to change.
   /// Explain() applies it to single chambers; the hand build to each block.
   std::string ExplainRk4Stability() const;
+  /// The RK4 substeps a thin-plate build uses: integrator.substeps, or for
+  /// kSubstepsAuto ceil(dt / h_max), the fewest inside RK4's stability region
+  /// at the smallest volume (the chamber's stiffness, not a fixed count).
+  int ThinPlateSubsteps() const;
+  /// The smallest chamber volume over the motion (or the fixed volume) [cm^3].
+  double SmallestVolumeCm3() const;
 };
 
 }  // namespace pneuma

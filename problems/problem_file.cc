@@ -39,7 +39,6 @@ constexpr int kMaxHorizon = 1000000;   // N above this is a typo, not a study
 // each block and in the stacked view): this keeps the largest near 200 MB,
 // where N = 1000000 with 64 actuators would need gigabytes.
 constexpr std::int64_t kMaxHandNodes = 2000000;
-constexpr int kMaxSubsteps = 100000;
 // Numbers above yaml::kMaxNumberMagnitude are refused by the reader: beyond
 // it the SI conversions, sums and products that sample the references and
 // inputs (t0 + k*dt, kPa -> Pa, area * length) could overflow to inf
@@ -139,7 +138,9 @@ const std::vector<KeySpec>& KeyTable() {
          "model.params overrides it"),
       Num("model.volume_cm3", B::kPositive, "cm^3", "fixed chamber volume"),
       Of("model.integrator", T::kEnum, "thin-plate step: rk4 | cvodes"),
-      Int("model.substeps", 1, kMaxSubsteps, "RK4 substeps per step (thin-plate; for kind joint the joint's)"),
+      Int("model.substeps", 1, kMaxRk4Substeps,
+          "RK4 substeps per step, or auto (thin-plate only): the fewest inside RK4's stability region at the smallest "
+          "volume (for kind joint: the joint's, an integer)"),
       Num("model.rtol", B::kPositive, "-", "CVODES relative tolerance"),
       Num("model.atol", B::kPositive, "Pa", "CVODES absolute tolerance"),
       Sec("model.thinplate", "thin-plate model (docs/physics.md), SI"),
@@ -299,6 +300,21 @@ void ReadParamsFile(const MapReader& model, const Ctx& ctx, ParametricParams& p)
   }
 }
 
+// model.substeps: an integer, or for the thin-plate chamber the word auto.
+void ReadSubsteps(const MapReader& m, ProblemConfig& c) {
+  const bool joint = c.model == ModelKind::kJoint;
+  const yaml::Entry* e = m.Find("substeps");
+  if (e && e->value.IsScalar() && !yaml::IsNumber(e->value)) {
+    if (e->value.Scalar() == "auto" && !joint) {
+      c.integrator.substeps = kSubstepsAuto;
+      return;
+    }
+    m.FailAt("substeps", fmt::format("expected an integer in 1 .. {}{}, got {}", kMaxRk4Substeps,
+                                     joint ? " (auto is for the thin-plate chamber)" : " or auto", Found(e->value)));
+  }
+  ReadInteger(m, "substeps", joint ? c.joint_substeps : c.integrator.substeps);
+}
+
 void ReadModel(const MapReader& top, const Ctx& ctx, ProblemConfig& c) {
   const auto m = Section(top, "model");
   if (!m) return;
@@ -316,7 +332,7 @@ void ReadModel(const MapReader& top, const Ctx& ctx, ProblemConfig& c) {
     m->FailAt("volume_cm3", "not used by hand-40: each actuator has its own volume (drawn from hand.seed)");
   ReadNumber(*m, "volume_cm3", c.volume.volume_cm3);
   m->Enum("integrator", c.integrator.kind, kIntegrators);
-  ReadInteger(*m, "substeps", c.model == ModelKind::kJoint ? c.joint_substeps : c.integrator.substeps);
+  ReadSubsteps(*m, c);
   ReadNumber(*m, "rtol", c.integrator.rtol);
   ReadNumber(*m, "atol", c.integrator.atol);
   if (auto tp = Section(*m, "thinplate")) {
@@ -719,7 +735,10 @@ std::string ProblemConfigToYaml(const ProblemConfig& c) {
         Num(v.freq_hz));
   }
   y += fmt::format("  integrator: {}\n", EnumName(kIntegrators, c.integrator.kind));
-  y += fmt::format("  substeps: {}\n", joint ? c.joint_substeps : c.integrator.substeps);
+  if (!joint && c.integrator.substeps == kSubstepsAuto)
+    y += "  substeps: auto\n";
+  else
+    y += fmt::format("  substeps: {}\n", joint ? c.joint_substeps : c.integrator.substeps);
   y += fmt::format("  rtol: {}\n", Num(c.integrator.rtol));
   y += fmt::format("  atol: {}\n", Num(c.integrator.atol));
   y += "  thinplate:\n";

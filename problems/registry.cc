@@ -41,7 +41,7 @@ ProblemConfig ChamberThinPlate() {
   ProblemConfig c = ChamberSine();
   c.model = ModelKind::kThinPlate;
   c.integrator.kind = Integrator::kRk4;
-  c.integrator.substeps = 10;
+  c.integrator.substeps = kSubstepsAuto;
   return c;
 }
 

@@ -240,6 +240,11 @@ TEST(ProblemFile, PresenceOfConstraintAndMotionKeysTurnsThemOn) {
 
 TEST(ProblemFile, SubstepsGoToTheModelInUse) {
   EXPECT_EQ(ParseProblemYaml("problem: chamber-thinplate\nmodel: {substeps: 3}\n", "t").integrator.substeps, 3);
+  EXPECT_EQ(ParseProblemYaml("problem: chamber-sine\nmodel: {kind: thinplate, substeps: 3}\n", "t").integrator.substeps, 3);
+  const ProblemConfig autod = ParseProblemYaml("problem: chamber-sine\nmodel: {kind: thinplate, substeps: auto}\n", "t");
+  EXPECT_EQ(autod.integrator.substeps, kSubstepsAuto);
+  EXPECT_EQ(autod.ThinPlateSubsteps(), 3);
+  EXPECT_NE(ProblemConfigToYaml(autod).find("substeps: auto"), std::string::npos);
   const ProblemConfig j = ParseProblemYaml("problem: joint-1dof\nmodel: {substeps: 9}\n", "t");
   EXPECT_EQ(j.joint_substeps, 9);
   EXPECT_EQ(j.integrator.substeps, ShippedProblemConfig("joint-1dof").integrator.substeps);
@@ -444,6 +449,9 @@ TEST(ProblemFileErrors, NonIntegerWhereAnIntegerIsExpected) {
   EXPECT_CONTAINS(ErrorOf("horizon: {N: 100.5}\n"), "bad.yaml: horizon.N: expected an integer in [1, 1000000], got 100.5");
   EXPECT_CONTAINS(ErrorOf("horizon: {N: 1e2}\n"), "horizon.N: expected an integer");
   EXPECT_CONTAINS(ErrorOf("problem: chamber-thinplate\nmodel: {substeps: 2.0}\n"), "model.substeps: expected an integer");
+  EXPECT_CONTAINS(ErrorOf("problem: chamber-thinplate\nmodel: {substeps: fast}\n"),
+                  "model.substeps: expected an integer in 1 .. 100000 or auto, got fast");
+  EXPECT_CONTAINS(ErrorOf("problem: joint-1dof\nmodel: {substeps: auto}\n"), "(auto is for the thin-plate chamber)");
   EXPECT_CONTAINS(ErrorOf("reference: {seed: -1}\n"), "reference.seed: expected an integer in [0, 2^64 - 1], got -1");
   EXPECT_CONTAINS(ErrorOf("reference: {seed: 18446744073709551616}\n"), "reference.seed: expected an integer");
   EXPECT_CONTAINS(ErrorOf("problem: hand-40\nhand: {n_act: 4.5}\n"), "hand.n_act: expected an integer in [1, 64], got 4.5");

@@ -26,7 +26,8 @@ std::string FileError(const std::string& text) {
 }
 
 TEST(Rk4Stability, TheDt100sThinPlateRepoIsRefusedNamingKeysAndLimit) {
-  const std::string e = FileError("problem: chamber-thinplate\nhorizon: {dt: 100}\n");
+  // With a fixed count; the shipped default (auto) resolves dt 100 s to 42120 stable substeps.
+  const std::string e = FileError("problem: chamber-thinplate\nhorizon: {dt: 100}\nmodel: {substeps: 10}\n");
   EXPECT_NE(e.find("p.yaml"), std::string::npos) << e;
   EXPECT_NE(e.find("horizon.dt / model.substeps: the RK4 substep 10 s (horizon.dt 100 s / model.substeps 10) exceeds "
                    "the stability limit"),
@@ -35,6 +36,9 @@ TEST(Rk4Stability, TheDt100sThinPlateRepoIsRefusedNamingKeysAndLimit) {
   EXPECT_NE(e.find("model.integrator: cvodes"), std::string::npos) << e;
   ProblemConfig c = ShippedProblemConfig("chamber-thinplate");
   c.dt = 100;
+  EXPECT_EQ(c.Explain(), "");
+  EXPECT_EQ(c.ThinPlateSubsteps(), 42120);
+  c.integrator.substeps = 10;
   EXPECT_THROW(BuildProblem(c), std::invalid_argument);
 }
 
@@ -47,7 +51,7 @@ TEST(Rk4Stability, TheLimitIsRk4sRealAxisBoundOverTheStiffestRate) {
       ChamberStiffestRate(g, c.thinplate.valve.a_max + c.thinplate.valve.a_leak + c.thinplate.a_seal, v);
   EXPECT_DOUBLE_EQ(h_max * lambda, kRk4RealStabilityLimit);
   // The shipped problem's substep sits inside it; the limit is the boundary of acceptance.
-  EXPECT_LT(c.dt / c.integrator.substeps, h_max);
+  EXPECT_LE(c.dt / c.ThinPlateSubsteps(), h_max);
   EXPECT_EQ(c.Explain(), "");
   ProblemConfig at = c;
   at.integrator.substeps = 1;
@@ -60,6 +64,41 @@ TEST(Rk4Stability, TheLimitIsRk4sRealAxisBoundOverTheStiffestRate) {
   cv.dt = 100;
   cv.integrator.kind = Integrator::kCvodes;
   EXPECT_EQ(cv.Explain(), "");
+}
+
+// model.substeps: auto is the fewest substeps inside the limit: one fewer
+// would be refused. The shipped thin-plate problems use it.
+TEST(Rk4Stability, AutoSubstepsAreTheFewestInsideTheLimit) {
+  for (const char* name : {"chamber-thinplate", "muscle-moving"}) {
+    const ProblemConfig c = ShippedProblemConfig(name);
+    ASSERT_EQ(c.integrator.substeps, kSubstepsAuto) << name;
+    const int n = c.ThinPlateSubsteps();
+    ProblemConfig fixed = c;
+    fixed.integrator.substeps = n;
+    EXPECT_EQ(fixed.ExplainRk4Stability(), "") << name << " " << n;
+    fixed.integrator.substeps = n - 1;
+    if (n > 1) { EXPECT_NE(fixed.ExplainRk4Stability(), "") << name << " " << n - 1; }
+  }
+  ProblemConfig c = ShippedProblemConfig("chamber-thinplate");
+  EXPECT_EQ(c.ThinPlateSubsteps(), 3);  // 5 ms over a 2.37 ms limit (5 cm^3)
+  c.dt = 1e-3;
+  EXPECT_EQ(c.ThinPlateSubsteps(), 1);
+  c.dt = 1e4;  // more than the most substeps a problem may take
+  EXPECT_NE(c.Explain().find("model.substeps: auto needs"), std::string::npos) << c.Explain();
+}
+
+// On hand-40 each block resolves auto from its own volume: the smaller
+// chambers are the stiffer ones and take more substeps.
+TEST(Rk4Stability, AHandOfThinPlateBlocksResolvesAutoPerBlock) {
+  ProblemConfig h = ShippedProblemConfig("hand-40");
+  h.model = ModelKind::kThinPlate;
+  h.integrator.substeps = kSubstepsAuto;
+  EXPECT_NO_THROW(BuildProblem(h));
+  ProblemConfig small = h, large = h;
+  small.hand = large.hand = false;
+  small.volume.volume_cm3 = 3.0;
+  large.volume.volume_cm3 = 5.55;
+  EXPECT_GT(small.ThinPlateSubsteps(), large.ThinPlateSubsteps());
 }
 
 TEST(Rk4Stability, TheSmallestVolumeOfAMovingChamberSetsTheLimit) {
