@@ -128,4 +128,34 @@ nlohmann::json BenchThreads(const BenchOptions& o) {
   return j;
 }
 
+nlohmann::json BenchHand40ThinPlate(const BenchOptions& o) {
+  // The reference in the same run: the shipped parametric hand-40 on the same threads.
+  const ProblemConfig parametric = ShippedProblemConfig("hand-40");
+  ProblemConfig thin = parametric;
+  thin.model = ModelKind::kThinPlate;
+  thin.integrator.substeps = kSubstepsAuto;
+  auto tp = MakeController(thin, "blocks", 2);
+  auto par = MakeController(parametric, "blocks", 2);
+  auto plant = MakeModelPlant(thin);
+  const int ticks = o.quick ? 20 : 200;
+  std::vector<std::vector<Sample>> times;
+  long iterations = 0;
+  RunTicks(*plant, {tp.get(), par.get()}, ticks, {1, 1}, times,
+           [&](int) { iterations += tp->last_solve().iterations; });
+  const Stats t = WallStats(times[0]), r = WallStats(times[1]);
+  nlohmann::json j;
+  j["problem"] = "hand-40 planned with the thin-plate chamber (RK4, substeps from each block's stiffness), boxddp, "
+                 "2 threads, MpcSettings defaults; reference: the parametric hand-40, same threads, same samples";
+  j["thinplate"] = TimingJson(times[0]);
+  j["parametric"] = TimingJson(times[1]);
+  j["update_ms"] = 1e3 * t.median_s;
+  j["parametric_update_ms"] = 1e3 * r.median_s;
+  j["thinplate_over_parametric"] = t.median_s / r.median_s;
+  j["mean_iterations"] = static_cast<double>(iterations) / ticks;
+  if (o.progress)
+    *o.progress << fmt::format("  hand-40 thin-plate update: {:.3f} ms (parametric {:.3f} ms), {:.2f} iterations\n",
+                               1e3 * t.median_s, 1e3 * r.median_s, j["mean_iterations"].get<double>());
+  return j;
+}
+
 }  // namespace pneuma::bench

@@ -18,6 +18,7 @@ const std::vector<BenchFigure>& BenchFigures() {
       {"vs_ipopt", "time to converge: boxddp vs ipopt-ms and ipopt-dircol (chamber-sine, joint-1dof)", BenchVsIpopt},
       {"scaling", "time per iteration vs N and vs actuators; fitted exponents", BenchScaling},
       {"threads", "hand-40 block update on 1 vs 2 threads, bit for bit", BenchThreads},
+      {"hand40_thinplate", "hand-40 MPC update planned with the thin-plate model, 2 threads", BenchHand40ThinPlate},
       {"stiff_model", "thin-plate step: CVODES vs RK4 substeps, time and error", BenchStiffModel},
       {"realtime", "pneuma rig + pneuma mpc, 40 actuators, at 200 Hz and faster", BenchRealtime},
   };
@@ -62,6 +63,7 @@ const std::vector<HeadlineTarget>& HeadlineTargetTable() {
       {"scaling_exponent_N", '<', 1.1, "<= 1.1"},
       {"scaling_exponent_nact", '<', 1.1, "<= 1.1"},
       {"threads2_speedup", '>', 1.7, ">= 1.7"},
+      {"hand40_thinplate_update_ms", '<', 2.5, "<= 2.5 ms"},
       {"realtime_highest_rate_without_misses_hz", '>', 200.0, ">= 200 Hz"},
   };
   return t;
@@ -96,6 +98,7 @@ nlohmann::json Headline(const nlohmann::json& f) {
   get("vs_ipopt", {"chamber-sine", "ipopt_ms_over_boxddp"}, "boxddp_vs_ipopt_ms_ratio");
   get("vs_ipopt", {"chamber-sine", "ipopt_dircol_over_boxddp"}, "boxddp_vs_ipopt_dircol_ratio");
   get("threads", {"speedup"}, "threads2_speedup");
+  get("hand40_thinplate", {"update_ms"}, "hand40_thinplate_update_ms");
   get("scaling", {"exponent_N"}, "scaling_exponent_N");
   get("scaling", {"exponent_nact"}, "scaling_exponent_nact");
   get("realtime", {"highest_rate_without_misses_hz"}, "realtime_highest_rate_without_misses_hz");

@@ -52,6 +52,7 @@ std::string BenchTable(const nlohmann::json& results);
 // The figures (one file each).
 nlohmann::json BenchHand40Update(const BenchOptions& o);
 nlohmann::json BenchThreads(const BenchOptions& o);
+nlohmann::json BenchHand40ThinPlate(const BenchOptions& o);
 nlohmann::json BenchNearLimit(const BenchOptions& o);
 nlohmann::json BenchVsIpopt(const BenchOptions& o);
 nlohmann::json BenchScaling(const BenchOptions& o);
