@@ -2,7 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <istream>
 #include <sstream>
 #include <stdexcept>
 
@@ -40,18 +43,34 @@ std::vector<std::string> SplitRow(const std::string& line) {
   return f;
 }
 
+// The writer ends every row with its newline in the same write, so a last
+// line without one was cut short (a full disk, a copy of a file still being
+// written). Its fields may still parse, as other numbers than were meant:
+// refused, not guessed at.
+void RefuseCutShort(const std::istream& in, const std::string& path, int line) {
+  if (in.eof())
+    throw std::invalid_argument(fmt::format(
+        "{}: line {}: the last line has no newline: a row cut short while it was written; refused (delete that "
+        "line to use the rows before it)",
+        path, line));
+}
+
 }  // namespace
 
+std::string AdaptLogHeaderLine() { return std::string(kHeader) + "\n"; }
+
+std::string AdaptLogRow(const AdaptCandidate& c) {
+  const ParametricParams& p = c.params;
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.t, c.actuator,
+                     AdaptOutcomeName(c.outcome), p.c2, p.c3, p.c4, p.c5, p.c6, p.c7, p.c8, p.c9, p.cg,
+                     Num(c.heldout_before_kpa), Num(c.heldout_after_kpa), Num(c.tracking_before_kpa),
+                     Num(c.tracking_after_kpa), Num(c.condition), Num(c.condition_regularized), c.train_rows,
+                     c.heldout_rows, Num(c.refit_ms), Quoted(c.reason));
+}
+
 std::string AdaptLogCsv(const std::vector<AdaptCandidate>& rows) {
-  std::string out = std::string(kHeader) + "\n";
-  for (const AdaptCandidate& c : rows) {
-    const ParametricParams& p = c.params;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.t, c.actuator,
-                       AdaptOutcomeName(c.outcome), p.c2, p.c3, p.c4, p.c5, p.c6, p.c7, p.c8, p.c9, p.cg,
-                       Num(c.heldout_before_kpa), Num(c.heldout_after_kpa), Num(c.tracking_before_kpa),
-                       Num(c.tracking_after_kpa), Num(c.condition), Num(c.condition_regularized), c.train_rows,
-                       c.heldout_rows, Num(c.refit_ms), Quoted(c.reason));
-  }
+  std::string out = AdaptLogHeaderLine();
+  for (const AdaptCandidate& c : rows) out += AdaptLogRow(c);
   return out;
 }
 
@@ -59,17 +78,51 @@ void WriteAdaptLog(const std::string& path, const std::vector<AdaptCandidate>& r
   WriteFileAtomic(path, AdaptLogCsv(rows), force);
 }
 
+namespace {
+// Checked before the partial file is created: an existing log is refused
+// before the run starts, not at its end.
+const std::string& CheckedOutput(const std::string& path, bool force) {
+  CheckOutputPath(path, force);
+  return path;
+}
+}  // namespace
+
+AdaptLogWriter::AdaptLogWriter(const std::string& path, bool force)
+    : file_(CheckedOutput(path, force), force, WhileWriting::kTailable) {
+  const std::string header = AdaptLogHeaderLine();
+  if (!file_.TryWrite(header.data(), header.size()) || !file_.Flush())
+    throw std::runtime_error(fmt::format("{}: cannot write the adapt log header: {}", PartialName(path),
+                                         std::strerror(errno)));
+}
+
+void AdaptLogWriter::Append(const AdaptCandidate& c) {
+  line_ = AdaptLogRow(c);
+  // Into an empty buffer, then one write: a row is in the file whole or not at all.
+  if (file_.TryWrite(line_.data(), line_.size()) && file_.Flush()) {
+    ++rows_;
+    return;
+  }
+  if (!warned_)
+    fmt::print(stderr, "adapt: {}: write failed: {}; the adapt log will be refused at the end\n",
+               PartialName(file_.path()), std::strerror(errno));
+  warned_ = true;
+}
+
+void AdaptLogWriter::Commit() { file_.Commit(); }
+
 AdaptedFromLog ReadAdaptedConstants(const std::string& path, int actuator) {
   const std::string text = ReadInputFile(path, kMaxLogBytes, "adapt log");
   std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line) || line != kHeader)
     throw std::invalid_argument(fmt::format("{}: line 1: expected the adapt log header '{}'", path, kHeader));
+  RefuseCutShort(in, path, 1);
   AdaptedFromLog out;
   bool found = false;
   int n = 1;
   while (std::getline(in, line)) {
     ++n;
+    RefuseCutShort(in, path, n);
     if (line.empty()) continue;
     const std::vector<std::string> f = SplitRow(line);
     if (static_cast<int>(f.size()) != kColumns)
