@@ -74,10 +74,6 @@ std::string AdaptLogCsv(const std::vector<AdaptCandidate>& rows) {
   return out;
 }
 
-void WriteAdaptLog(const std::string& path, const std::vector<AdaptCandidate>& rows, bool force) {
-  WriteFileAtomic(path, AdaptLogCsv(rows), force);
-}
-
 namespace {
 // Checked before the partial file is created: an existing log is refused
 // before the run starts, not at its end.

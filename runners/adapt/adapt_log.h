@@ -32,9 +32,6 @@ std::string AdaptLogRow(const AdaptCandidate& c);
 /// The whole log text (header and rows).
 std::string AdaptLogCsv(const std::vector<AdaptCandidate>& rows);
 
-/// Writes it whole or not at all (common/output_file.h); throws std::runtime_error naming the path.
-void WriteAdaptLog(const std::string& path, const std::vector<AdaptCandidate>& rows, bool force);
-
 /// The log of a running adaptation: PATH.partial while the run goes on,
 /// moved to PATH by Commit; at every moment the partial file is a valid log
 /// of the decisions so far (what a SIGKILL leaves). Appended to from the

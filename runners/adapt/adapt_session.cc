@@ -20,6 +20,10 @@ AdaptSession::AdaptSession(MpcController& c, const ProblemConfig& config, const 
   for (int a = 0; a < c.n_act(); ++a) initial.push_back(c.PlanningConstants(a));
   channel_ = std::make_unique<AdaptationChannel>();
   adapter_ = std::make_unique<Adapter>(*channel_, std::move(initial), settings_);
+  if (!o.log.empty()) {
+    log_ = std::make_unique<AdaptLogWriter>(o.log, o.force);
+    adapter_->OnDecision([log = log_.get()](const AdaptCandidate& row) { log->Append(row); });
+  }
   c.AttachAdaptation(channel_.get());
 }
 
@@ -57,8 +61,9 @@ std::string AdaptSession::SummaryLine() const {
                      n.refits, n.swaps, n.rejections, n.reverts, n.kept, n.samples, n.dropped);
 }
 
-void AdaptSession::WriteLog(bool force) const {
-  if (!o_.log.empty()) WriteAdaptLog(o_.log, adapter_->history(), force);
+void AdaptSession::CommitLog() {
+  adapter_->Stop();  // no row may be appended while the file moves
+  if (log_) log_->Commit();
 }
 
 }  // namespace pneuma

@@ -174,7 +174,7 @@ bool Adapter::CheckRevert(int a, double now) {
                            "targets, not a worse model",
                            tracking, pred_new, pred_old);
     kept_.fetch_add(1);
-    history_.push_back(c);
+    Record(std::move(c));
     return false;
   }
   current_[static_cast<std::size_t>(a)] = p.before;
@@ -185,7 +185,7 @@ bool Adapter::CheckRevert(int a, double now) {
   c.reason = fmt::format(
       "{}, and the last good constants predict those samples as well or better ({:.3f} vs {:.3f} kPa)", tracking,
       pred_old, pred_new);
-  history_.push_back(c);
+  Record(std::move(c));
   return true;
 }
 
@@ -235,7 +235,7 @@ void Adapter::Refit(int a, double now) {
     c.outcome = AdaptOutcome::kRejected;
     c.reason = std::move(why);
     rejections_.fetch_add(1);
-    history_.push_back(c);
+    Record(std::move(c));
   };
   if (!std::isfinite(c.heldout_before_kpa)) return reject("no held-out prediction window (gaps or too few rows)");
   sysid::ParametricRefit fit;
@@ -275,7 +275,12 @@ void Adapter::Refit(int a, double now) {
   Publish();
   swaps_.fetch_add(1);
   c.outcome = AdaptOutcome::kAccepted;
-  history_.push_back(c);
+  Record(std::move(c));
+}
+
+void Adapter::Record(AdaptCandidate c) {
+  history_.push_back(std::move(c));
+  if (on_decision_) on_decision_(history_.back());
 }
 
 void Adapter::Publish() {

@@ -24,6 +24,7 @@
 #include <atomic>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -99,6 +100,10 @@ class Adapter {
   void Start();  ///< the background thread: Poll every 20 ms at SCHED_IDLE
   void Stop();
 
+  /// Called with each decision as it is recorded, on the thread that polls
+  /// (the adapt log streams its rows from here). Set before Start.
+  void OnDecision(std::function<void(const AdaptCandidate&)> f) { on_decision_ = std::move(f); }
+
   AdaptCounts counts() const;
   /// Every decision so far (after Stop, or from the thread that polls).
   const std::vector<AdaptCandidate>& history() const { return history_; }
@@ -117,6 +122,7 @@ class Adapter {
   bool CheckRevert(int a, double now);  // true: reverted
   void Refit(int a, double now);
   void Publish();
+  void Record(AdaptCandidate c);  // into history_, and to on_decision_
   double TrackingRms(int a, double from, double to) const;  // [kPa], NaN when no rows
   sysid::SysidLog WindowLog(int a) const;
 
@@ -132,6 +138,7 @@ class Adapter {
   int next_actuator_ = 0;
   uint64_t version_ = 0;
   std::vector<AdaptCandidate> history_;
+  std::function<void(const AdaptCandidate&)> on_decision_;
   std::atomic<uint64_t> refits_{0}, swaps_{0}, rejections_{0}, reverts_{0}, kept_{0}, samples_{0};
   std::atomic<bool> running_{false};
   std::thread thread_;

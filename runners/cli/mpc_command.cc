@@ -178,8 +178,11 @@ void RunMpc(const MpcOptions& o) {
     throw std::invalid_argument(fmt::format("--controller: expected mpc or pidf, got '{}'", o.controller));
   }
   std::unique_ptr<AdaptSession> adapt;
-  if (o.adapt)
-    adapt = std::make_unique<AdaptSession>(static_cast<MpcController&>(*controller), config, o.adapt_options);
+  if (o.adapt) {
+    AdaptOptions ao = o.adapt_options;
+    ao.force = o.force;
+    adapt = std::make_unique<AdaptSession>(static_cast<MpcController&>(*controller), config, ao);
+  }
   if (!o.reference.empty()) {
     if (const std::string why = controller->StreamRefusal(); !why.empty())
       throw std::invalid_argument("--reference: " + why);
@@ -247,7 +250,7 @@ void RunMpc(const MpcOptions& o) {
   PrintTracking(s);
   if (adapt) {
     fmt::print(stderr, "mpc: {}\n", adapt->SummaryLine());
-    adapt->WriteLog(o.force);
+    adapt->CommitLog();
   }
   if (!o.log.empty())
     fmt::print(stderr, "mpc: log {}: {} rows{}\n", o.log, s.log_rows,
@@ -311,7 +314,7 @@ void AddMpcCommand(CLI::App& app) {
   cmd->add_flag("--plan-ahead,!--no-plan-ahead", o->plan_ahead,
                 "Delay compensation (default on): the asynchronous planner plans for the next STATE, from the state "
                 "the command just sent leads to; --no-plan-ahead plans from the sample itself");
-  cmd->add_flag("--force", o->force, "Replace existing --log and --summary files");
+  cmd->add_flag("--force", o->force, "Replace existing --log, --summary and --adapt-log files");
   cmd->add_flag("--adapt", o->adapt,
                 "Online model adaptation (off by default; docs/adaptation.md): refit each actuator's parametric "
                 "constants from the run's own samples and swap them into the planner, behind safety rails");
@@ -323,7 +326,7 @@ void AddMpcCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--adapt-log", o->adapt_options.log,
                   "With --adapt: CSV of every candidate (time, actuator, constants, held-out error before/after, "
-                  "accepted or why not)");
+                  "accepted or why not), streamed to FILE.partial while the run goes on and moved to FILE at its end");
   cmd->add_option("--kp", o->pidf.kp, "PIDF proportional gain [V/MPa]");
   cmd->add_option("--ki", o->pidf.ki, "PIDF integral gain [V/(MPa s)]");
   cmd->add_option("--kd", o->pidf.kd, "PIDF derivative gain [V s/MPa]");

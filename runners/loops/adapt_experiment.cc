@@ -113,6 +113,7 @@ RunResult RunOnce(const ExperimentOptions& o, const Target& target, bool adapt, 
   std::unique_ptr<AdaptSession> session;
   AdaptOptions ao;
   ao.log = (dir / fmt::format("adapt-{}.csv", target.label)).string();
+  ao.force = true;  // the experiment's own files of its last run
   if (adapt) session = std::make_unique<AdaptSession>(mpc, target.cfg, ao);
   struct Ctx {
     const ExperimentOptions* o;
@@ -144,7 +145,7 @@ RunResult RunOnce(const ExperimentOptions& o, const Target& target, bool adapt, 
   r.windows = WindowRmse(lo.log_path, duration, lo.settle_s);
   if (session) {
     r.adaptation = session->SummaryJson();
-    session->WriteLog(true);
+    session->CommitLog();
     for (const AdaptCandidate& c : session->adapter().history())
       r.decisions.push_back({{"t", c.t},
                              {"outcome", AdaptOutcomeName(c.outcome)},

@@ -6,9 +6,13 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
 #include <thread>
 
+#include "pneuma/common/output_file.h"
 #include "pneuma/problems/registry.h"
 #include "pneuma/runners/adapt/adapt_log.h"
 #include "pneuma/runners/adapt/adaptation.h"
@@ -242,11 +246,40 @@ TEST(AdaptLog, RoundTripsTheLastAcceptedConstants) {
   r.params.c7 = 1.0;
   r.reason = "not better: a, b";
   const std::string path = dir.File("adapt.csv");
-  WriteAdaptLog(path, {a, r}, false);
+  AdaptLogWriter log(path, false);
+  log.Append(a);
+  log.Append(r);
+  log.Commit();
   const AdaptedFromLog got = ReadAdaptedConstants(path, 0);
   EXPECT_DOUBLE_EQ(got.params.c7, 50.0);
   EXPECT_EQ(got.swaps, 1);
   EXPECT_THROW(ReadAdaptedConstants(path, 1), std::invalid_argument);
+}
+
+// The adapter hands each decision to the log as it makes it: while the run
+// goes on, LOG.partial holds every decision so far; at the end, LOG holds them all.
+TEST(AdaptLog, StreamsEachDecisionAsTheAdapterMakesIt) {
+  pneuma_test::TempDir dir("adapt_log_adapter");
+  const std::string path = dir.File("adapt.csv");
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  AdaptationChannel ch;
+  Adapter ad(ch, {ParametricParams{}}, Settings());
+  AdaptLogWriter log(path, false);
+  ad.OnDecision([&](const AdaptCandidate& c) { log.Append(c); });
+  Stream st{ch, ad};
+  st.Run(Mismatched(), 10.5);
+  ASSERT_EQ(ad.history().size(), 1u);
+  EXPECT_EQ(slurp(PartialName(path)), AdaptLogCsv(ad.history()));
+  st.Run(Mismatched(), 5.0);
+  ASSERT_EQ(ad.history().size(), 2u);
+  EXPECT_EQ(slurp(PartialName(path)), AdaptLogCsv(ad.history()));
+  EXPECT_FALSE(std::filesystem::exists(path));
+  log.Commit();
+  EXPECT_EQ(slurp(path), AdaptLogCsv(ad.history()));
+  EXPECT_FALSE(std::filesystem::exists(PartialName(path)));
 }
 
 // With adaptation on, the planner update (taking a freshly published set of
