@@ -98,7 +98,7 @@ set_tests_properties(runners.deploy PROPERTIES LABELS runners TIMEOUT 600)
 # Logs followed while running: .partial files flushed every second, moved into place at the end.
 add_test(NAME runners.tail_logs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/tail_logs_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.tail_logs PROPERTIES LABELS runners TIMEOUT 300)
-# Online adaptation through the CLI: mpc --adapt with the rig (~10 s), its log, sysid --from-adapt-log, refusals.
+# Online adaptation through the CLI: mpc --adapt with the rig (~15 s), its log, a SIGKILLed run's log.partial, sysid --from-adapt-log, refusals.
 add_test(NAME runners.adapt_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runners/adapt_cli_test.sh $<TARGET_FILE:pneuma>)
 set_tests_properties(runners.adapt_cli PROPERTIES LABELS runners TIMEOUT 120)
 # Security of the control link through the CLI: the bind rule, a stranger's flood, FAULT rate limits.
