@@ -93,7 +93,8 @@ AdaptLogWriter::AdaptLogWriter(const std::string& path, bool force)
 
 void AdaptLogWriter::Append(const AdaptCandidate& c) {
   line_ = AdaptLogRow(c);
-  // Into an empty buffer, then one write: a row is in the file whole or not at all.
+  // Into an empty buffer, then one write(2) of the row: a SIGKILL leaves it whole or absent. A short
+  // write (a full disk) can leave part of it; the reader refuses such a last line, and Commit this log.
   if (file_.TryWrite(line_.data(), line_.size()) && file_.Flush()) {
     ++rows_;
     return;
