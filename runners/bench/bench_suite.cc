@@ -181,6 +181,13 @@ std::string BenchTable(const nlohmann::json& r) {
                        Num(t["threads1"]["wall"]["median_ms"]), Num(t["threads2"]["wall"]["median_ms"]), Num(t["speedup"]),
                        t["updates_compared"].dump(), t["bit_identical"].dump());
   }
+  if (f.contains("hand40_thinplate")) {
+    const auto& t = f["hand40_thinplate"];
+    out += fmt::format("\nhand-40 planned with the thin-plate model, 2 threads: {} ms ({}), {} iterations per update; "
+                       "the parametric hand-40 on 2 threads in the same run: {} ms (x{})\n",
+                       Num(t["update_ms"]), Spread(t["thinplate"]["wall"]), Num(t["mean_iterations"]),
+                       Num(t["parametric_update_ms"]), Num(t["thinplate_over_parametric"]));
+  }
   if (f.contains("stiff_model")) {
     out += "\n| thin-plate step | us per step (with Jacobian) | max error kPa |\n|---|---|---|\n";
     for (const auto& row : f["stiff_model"]["rows"])

@@ -5,14 +5,14 @@
 set -euo pipefail
 pneuma="$1"; bench_dir="$2"
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-"$pneuma" bench --quick --filter 'near_limit|vs_ipopt|hand40_update|threads|stiff_model' \
+"$pneuma" bench --quick --filter 'near_limit|vs_ipopt|hand40_update|threads|stiff_model|hand40_thinplate' \
   --json "$tmp/b.json" --markdown "$tmp/b.md" > "$tmp/table.txt" 2> "$tmp/progress.txt"
 /usr/bin/python3 - "$tmp/b.json" <<'PY'
 import json, math, sys
 j = json.load(open(sys.argv[1]))
 h = j["headline"]
 for k in ["hand40_update_ms", "hand40_block_vs_dense_ratio", "ddp_iteration_over_rollout",
-          "boxddp_vs_ipopt_ms_ratio", "threads2_speedup"]:
+          "boxddp_vs_ipopt_ms_ratio", "threads2_speedup", "hand40_thinplate_update_ms"]:
     assert isinstance(h.get(k), (int, float)) and math.isfinite(h[k]) and h[k] > 0, (k, h.get(k))
 f = j["figures"]
 assert f["threads"]["bit_identical"] is True, f["threads"]
@@ -24,9 +24,11 @@ errs = [r["max_error_kPa"] for r in rows if r["integrator"].startswith("rk4")]
 assert errs[0] > errs[2], errs  # RK4 converges with substeps
 t = j["targets"]  # each headline with a target says whether it was met
 for k in ["hand40_update_ms", "hand40_block_vs_dense_ratio", "ddp_iteration_over_rollout", "boxddp_vs_ipopt_ms_ratio",
-          "threads2_speedup"]:
+          "threads2_speedup", "hand40_thinplate_update_ms"]:
     assert isinstance(t[k]["target"], str) and isinstance(t[k]["met"], bool), (k, t.get(k))
 assert t["hand40_block_vs_dense_ratio"]["met"] == (h["hand40_block_vs_dense_ratio"] >= 20), t
+tp = f["hand40_thinplate"]  # the thin-plate update beside its parametric reference
+assert tp["parametric_update_ms"] > 0 and tp["mean_iterations"] >= 1, tp
 print("bench smoke: headline", json.dumps(h))
 PY
 grep -q "| headline | value | target | met |" "$tmp/b.md"
