@@ -322,7 +322,6 @@ std::shared_ptr<const Dynamics> MakeThinPlateChamberDynamics(const ThinPlatePara
   if (integrator.kind == Integrator::kRk4 && integrator.substeps < 1)
     throw std::invalid_argument("thin-plate RK4: substeps must be resolved to >= 1 (ProblemConfig::ThinPlateSubsteps)");
   if (integrator.kind == Integrator::kCvodes) return std::make_shared<ThinPlateCvodes>(params, integrator);
-  if (integrator.substeps < 1) throw std::invalid_argument("RK4 substeps must be >= 1");
   return std::make_shared<ThinPlateRk4>(params, integrator.substeps);
 }
 
