@@ -64,6 +64,9 @@ const std::vector<HeadlineTarget>& HeadlineTargetTable() {
       {"scaling_exponent_nact", '<', 1.1, "<= 1.1"},
       {"threads2_speedup", '>', 1.7, ">= 1.7"},
       {"hand40_thinplate_update_ms", '<', 2.5, "<= 2.5 ms"},
+      {"realtime_1khz_miss_fraction", '<', 0.0, "<= 0 (no missed tick)"},
+      {"realtime_1khz_reply_us_p99", '<', 100.0, "<= 100 us"},
+      {"realtime_1khz_policy_lag_p99_ms", '<', 1.0, "<= 1 ms"},
       {"realtime_highest_rate_without_misses_hz", '>', 200.0, ">= 200 Hz"},
   };
   return t;
@@ -102,6 +105,14 @@ nlohmann::json Headline(const nlohmann::json& f) {
   get("scaling", {"exponent_N"}, "scaling_exponent_N");
   get("scaling", {"exponent_nact"}, "scaling_exponent_nact");
   get("realtime", {"highest_rate_without_misses_hz"}, "realtime_highest_rate_without_misses_hz");
+  // The 1 kHz row of the real-time figure (issue 18's targets), when it ran.
+  if (f.contains("realtime") && f["realtime"].contains("rows"))
+    for (const auto& row : f["realtime"]["rows"]) {
+      if (row.value("rate_hz", 0.0) != 1000.0 || !row.contains("deadline_misses") || row.value("ticks", 0) <= 0) continue;
+      h["realtime_1khz_miss_fraction"] = row["deadline_misses"].get<double>() / row["ticks"].get<double>();
+      h["realtime_1khz_reply_us_p99"] = row["reply_us"]["p99"];
+      h["realtime_1khz_policy_lag_p99_ms"] = row["policy_lag_ms"]["p99"];
+    }
   return h;
 }
 
