@@ -24,7 +24,10 @@ def num(v):
 
 
 def main(folder):
-    runs = [json.loads(line) for line in open(os.path.join(folder, "adapt.jsonl")) if line.strip()]
+    lines = [json.loads(line) for line in open(os.path.join(folder, "adapt.jsonl")) if line.strip()]
+    # The bound run (the rig's own valve in the planner) is drawn in the jump panel, not as a target of its own.
+    bounds = [r for r in lines if r.get("reference_model")]
+    runs = [r for r in lines if not r.get("reference_model")]
     targets = []
     for r in runs:
         if r["target"] not in targets:
@@ -37,6 +40,10 @@ def main(folder):
             w = [num(v) for v in r["window_rmse_kPa"]]
             x = [r["window_s"] * (i + 0.5) for i in range(len(w))]
             ax.plot(x, w, "o-" if r["adapt"] else "s--", label="--adapt" if r["adapt"] else "no adaptation")
+        for b in bounds if t == "jump" else []:
+            w = [num(v) for v in b["window_rmse_kPa"]]
+            x = [b["window_s"] * (i + 0.5) for i in range(len(w))]
+            ax.plot(x, w, ":x", color="gray", label="the rig's own valve model")
         ax.set_ylabel(f"{t}: RMSE [kPa]")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right")

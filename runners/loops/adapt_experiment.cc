@@ -18,6 +18,7 @@
 #include "pneuma/runners/loops/udp_loop.h"
 #include "pneuma/runners/studies/machine_info.h"
 #include "pneuma/runners/studies/result_io.h"
+#include "pneuma/hardware/sim/rig_config.h"
 #include "pneuma/solvers/registry.h"
 
 namespace pneuma {
@@ -52,6 +53,19 @@ struct Target {
   std::string label;
   ProblemConfig cfg;
 };
+
+// The jump target planned with the thin-plate chamber carrying the rig's own
+// valve and seal, read from the rig's configuration: what a perfect valve
+// model reaches on this rig, the bound of the jump goal (no adaptation).
+Target RigValveJump() {
+  const RigConfig rig = ParseRigConfig(kRigYaml, "adapt-rig.yaml");
+  Target t{"jump-rig-valve", ChamberJumpConfig()};
+  t.cfg.name = "chamber-jump-rig-valve";
+  t.cfg.model = ModelKind::kThinPlate;
+  t.cfg.thinplate.valve = rig.valve;
+  t.cfg.thinplate.a_seal = rig.chamber_a_seal;
+  return t;
+}
 
 std::vector<Target> Targets() {
   std::vector<Target> t;
@@ -198,8 +212,10 @@ std::string RunAdaptExperiment(const ExperimentOptions& o, const std::string& ou
              "last30 on kPa", "ratio", "worst window on/off", "lag p99 off", "lag p99 on", "late on",
              "swaps/rej/reverts");
   bool all_met = true;
+  double jump_off = std::nan("");
   for (const Target& t : Targets()) {
     const RunResult off = RunOnce(o, t, false, duration, dir, rig_yaml);
+    if (t.label == "jump") jump_off = LastRmse(off.windows);
     AppendJsonLine(out, RunLine(t, false, duration, o.solver, off));
     const RunResult on = RunOnce(o, t, true, duration, dir, rig_yaml);
     AppendJsonLine(out, RunLine(t, true, duration, o.solver, on));
@@ -224,6 +240,14 @@ std::string RunAdaptExperiment(const ExperimentOptions& o, const std::string& ou
                lag <= 1.10 ? "met" : "NOT met", lag, on.s.late_replies, off.s.late_replies, on.s.planner_overruns,
                off.s.planner_overruns);
   }
+  const Target bound = RigValveJump();
+  const RunResult best = RunOnce(o, bound, false, duration, dir, rig_yaml);
+  nlohmann::json line = RunLine(bound, false, duration, o.solver, best);
+  line["reference_model"] = "thin-plate with the rig's own valve and seal (no adaptation)";
+  AppendJsonLine(out, line);
+  fmt::print("jump with the rig's own valve and seal in the planner (thin-plate, no adaptation): last-30 s {:.3f} kPa, "
+             "{:.2f}x the unadapted run: the best any valve model reaches here\n",
+             LastRmse(best.windows), LastRmse(best.windows) / jump_off);
   WriteFileAtomic((dir / "adapt-windows.csv").string(), windows_csv, true);
   fmt::print("adapt: every goal {}; figures: /usr/bin/python3 reports/adapt_figures.py {}\n",
              all_met ? "met" : "NOT met for at least one target (see above)", dir.string());

@@ -40,16 +40,22 @@ for label in ("mpc", "pidf"):
     cmd = json.load(open(sys.argv[1] + "/commanded-commander-" + label + ".json"))
     assert cmd["acked"] > 10 and cmd["faults"]["4"] == 0, cmd
 PY
-# Online adaptation (docs/adaptation.md): six short runs, three targets without and with --adapt, and its figures.
+# Online adaptation (docs/adaptation.md): six short runs, three targets without and with --adapt, the jump
+# bound (the rig's own valve in the planner), and its figures.
 "$pneuma" experiment adapt --duration 3 --out "$dir" >"$dir/table4.txt" 2>"$dir/adapt.err"
 grep -q "goals:" "$dir/table4.txt"
+grep -q "rig's own valve and seal in the planner" "$dir/table4.txt"
 /usr/bin/python3 - "$dir" <<'PY'
 import json, sys
 lines = [json.loads(l) for l in open(sys.argv[1] + "/adapt.jsonl")]
+bound = [l for l in lines if l.get("reference_model")]
+assert len(bound) == 1 and bound[0]["target"] == "jump-rig-valve" and not bound[0]["adapt"], bound
+assert bound[0]["problem"] == "chamber-jump-rig-valve", bound[0]["problem"]
+lines = [l for l in lines if not l.get("reference_model")]
 assert sorted((l["target"], l["adapt"]) for l in lines) == sorted(
     (t, a) for t in ("sine", "random", "jump") for a in (False, True)), [(l["target"], l["adapt"]) for l in lines]
 assert all(l["states_answered"] >= 500 for l in lines), [l["states_answered"] for l in lines]
 PY
 /usr/bin/python3 "$(dirname "$0")/../../reports/adapt_figures.py" "$dir" >/dev/null
 for f in adapt-rmse adapt-constants adapt-heldout; do test -s "$dir/$f.png"; done
-echo "experiments: 12 closed-loop figures in the report; commanded: MPC and PIDF followed the streamed joint torques; adapt: six runs and three figures"
+echo "experiments: 12 closed-loop figures in the report; commanded: MPC and PIDF followed the streamed joint torques; adapt: six runs, the jump bound and three figures"
