@@ -115,20 +115,24 @@ class ThinPlateRk4 final : public ChamberMap<ThinPlateRk4> {
   ThinPlateRk4(const ThinPlateParams& p, int substeps) : model_(p), n_(substeps) {}
   template <class T>
   T RateAt(const T& p, const T& u, const StageView& s) const {
-    return model_.PressureRate(T(p * kPaPerMPa), u, s.exo[0]) / kPaPerMPa;
+    return RateThrough(p, model_.Areas(u), s);
   }
   // The command is held over the step: the port areas (four exponentials)
-  // are evaluated once, not at each of the 4 n_ stages. The lambda returns T:
-  // an AutoDiff quotient left as an expression would outlive its operand.
+  // are evaluated once, not at each of the 4 n_ stages.
   template <class T>
   T PressureAt(const T& p0, const T& u, const StageView& s) const {
     const PortAreas<T> areas = model_.Areas(u);
-    const ActuatorInputs& in = s.exo[0];
-    return Rk4Substeps([&](const T& p) -> T { return model_.PressureRateAt(T(p * kPaPerMPa), areas, in) / kPaPerMPa; },
-                       p0, s.dt / n_, n_);
+    return Rk4Substeps([&](const T& p) { return RateThrough(p, areas, s); }, p0, s.dt / n_, n_);
   }
 
  private:
+  // The rate in MPa/s at p [MPa] through the port areas. Returns T, not an
+  // AutoDiff quotient expression, which would outlive its operand.
+  template <class T>
+  T RateThrough(const T& p, const PortAreas<T>& areas, const StageView& s) const {
+    return model_.PressureRateAt(T(p * kPaPerMPa), areas, s.exo[0]) / kPaPerMPa;
+  }
+
   ThinPlateChamber model_;
   int n_;
 };
