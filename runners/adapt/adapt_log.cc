@@ -55,6 +55,13 @@ void RefuseCutShort(const std::istream& in, const std::string& path, int line) {
         path, line));
 }
 
+// Checked before the partial file is created: an existing log is refused
+// before the run starts, not at its end.
+const std::string& CheckedOutput(const std::string& path, bool force) {
+  CheckOutputPath(path, force);
+  return path;
+}
+
 }  // namespace
 
 std::string AdaptLogHeaderLine() { return std::string(kHeader) + "\n"; }
@@ -74,14 +81,6 @@ std::string AdaptLogCsv(const std::vector<AdaptCandidate>& rows) {
   return out;
 }
 
-namespace {
-// Checked before the partial file is created: an existing log is refused
-// before the run starts, not at its end.
-const std::string& CheckedOutput(const std::string& path, bool force) {
-  CheckOutputPath(path, force);
-  return path;
-}
-}  // namespace
 
 AdaptLogWriter::AdaptLogWriter(const std::string& path, bool force)
     : file_(CheckedOutput(path, force), force, WhileWriting::kTailable) {
